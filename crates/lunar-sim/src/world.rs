@@ -1,0 +1,545 @@
+//! One physics world: the robot on the terrain, stepped at a fixed dt with
+//! explicit PD torques, with readouts for the task layer.
+//!
+//! The pipeline, explicit and in this order, per [`World::step`]:
+//! read q, q̇ → τ = clip(kp(q* − q) − kd·q̇) → apply τ as equal and opposite
+//! body torques → Rapier step → refresh readouts (joint state, contacts).
+//!
+//! PD is explicit (not a Rapier joint motor) because multibody motor torques
+//! cannot be read back, and the task needs the applied τ for its power reward
+//! and torque constraint.
+
+use std::sync::Arc;
+
+use rapier3d::prelude::*;
+
+use crate::config::{WorldConfig, DEFAULT_URDF, NUM_FEET, NUM_JOINTS};
+use crate::ground::Ground;
+use crate::robot::{load_robot, PhysicsState, RobotModel, ROBOT_GROUP, TERRAIN_GROUP};
+use crate::terrain::generate;
+
+/// Number of points in the height scan: a 17 × 11 grid.
+pub const SCAN_POINTS: usize = SCAN_NX * SCAN_NY;
+/// Scan points along the base's heading (x), 0.1 m apart over 1.6 m.
+pub const SCAN_NX: usize = 17;
+/// Scan points across the heading (y), 0.1 m apart over 1.0 m.
+pub const SCAN_NY: usize = 11;
+/// Spacing of the scan grid, m.
+pub const SCAN_SPACING: f32 = 0.1;
+
+/// Everything that worlds of one pool share: built once, read-only afterwards.
+pub struct WorldTemplate {
+    /// The configuration it was built from.
+    pub config: WorldConfig,
+    /// Robot handles and joint facts.
+    pub model: RobotModel,
+    /// The terrain.
+    pub ground: Ground,
+    /// The physics state right after construction: the reset source.
+    state: PhysicsState,
+    terrain_collider: ColliderHandle,
+    kp: [f32; NUM_JOINTS],
+    kd: [f32; NUM_JOINTS],
+}
+
+impl WorldTemplate {
+    /// Builds the robot from the embedded URDF and generates the terrain.
+    pub fn new(config: WorldConfig) -> Result<Arc<Self>, String> {
+        let ground = Ground::new(generate(&config.terrain));
+        Self::with_ground(config, ground, DEFAULT_URDF)
+    }
+
+    /// Builds from an explicit terrain and URDF text (tests, custom robots).
+    pub fn with_ground(
+        config: WorldConfig,
+        ground: Ground,
+        urdf: &str,
+    ) -> Result<Arc<Self>, String> {
+        config.validate()?;
+        let (mut state, model) = load_robot(urdf, &config.robot)?;
+        let terrain = ColliderBuilder::new(ground.shape().clone())
+            .position(ground.pose())
+            .friction(1.0)
+            // Multiply wins over the robot's Average rule: foot friction passes through.
+            .friction_combine_rule(CoefficientCombineRule::Multiply)
+            .collision_groups(InteractionGroups::new(
+                TERRAIN_GROUP,
+                ROBOT_GROUP,
+                InteractionTestMode::And,
+            ))
+            .build();
+        let terrain_collider = state.colliders.insert(terrain);
+
+        // One step in zero gravity far above the ground: Rapier computes masses and
+        // the broad-phase tree lazily, at the first step. Nothing moves.
+        let (_, top) = ground.grid().min_max();
+        let root = model.links[0].body;
+        state.bodies[root].set_position(
+            Pose::from_translation(Vector::new(0.0, 0.0, top + 10.0)),
+            true,
+        );
+        let mb = state
+            .multibody_joints
+            .get_multibody_mut(model.multibody)
+            .ok_or("multibody vanished")?;
+        mb.forward_kinematics(&state.bodies, true);
+        mb.update_rigid_bodies(&mut state.bodies, true);
+        let params = integration_parameters(&config);
+        let mut pipeline = PhysicsPipeline::new();
+        step_pipeline(&mut pipeline, &mut state, Vector::ZERO, &params);
+
+        let mut kp = [0.0; NUM_JOINTS];
+        let mut kd = [0.0; NUM_JOINTS];
+        for j in 0..NUM_JOINTS {
+            kp[j] = config.robot.group(j).kp;
+            kd[j] = config.robot.group(j).kd;
+        }
+        Ok(Arc::new(Self {
+            config,
+            model,
+            ground,
+            state,
+            terrain_collider,
+            kp,
+            kd,
+        }))
+    }
+}
+
+fn integration_parameters(config: &WorldConfig) -> IntegrationParameters {
+    IntegrationParameters {
+        dt: config.dt,
+        num_solver_iterations: config.solver.substeps,
+        normalized_prediction_distance: config.solver.prediction_distance,
+        max_ccd_substeps: 0,
+        ..IntegrationParameters::default()
+    }
+}
+
+fn step_pipeline(
+    pipeline: &mut PhysicsPipeline,
+    s: &mut PhysicsState,
+    gravity: Vector,
+    params: &IntegrationParameters,
+) {
+    pipeline.step(
+        gravity,
+        params,
+        &mut s.islands,
+        &mut s.broad_phase,
+        &mut s.narrow_phase,
+        &mut s.bodies,
+        &mut s.colliders,
+        &mut s.impulse_joints,
+        &mut s.multibody_joints,
+        &mut s.soft_bodies,
+        &mut s.ccd,
+        &(),
+        &(),
+    );
+}
+
+/// The state a world is reset to. Positions in m, angles in rad, velocities in
+/// the world frame (m/s, rad/s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RobotState {
+    /// Base (root link) position in the world.
+    pub base_position: Vector,
+    /// Base orientation.
+    pub base_rotation: Rotation,
+    /// Base linear velocity (of the root COM, which is the root frame origin).
+    pub base_linvel: Vector,
+    /// Base angular velocity.
+    pub base_angvel: Vector,
+    /// Joint positions in [`crate::config::JOINT_NAMES`] order.
+    pub q: [f32; NUM_JOINTS],
+    /// Joint velocities.
+    pub qd: [f32; NUM_JOINTS],
+}
+
+/// One physics world.
+pub struct World {
+    template: Arc<WorldTemplate>,
+    state: PhysicsState,
+    pipeline: PhysicsPipeline,
+    params: IntegrationParameters,
+    gravity: Vector,
+    q_target: [f32; NUM_JOINTS],
+    tau: [f32; NUM_JOINTS],
+    q: [f32; NUM_JOINTS],
+    qd: [f32; NUM_JOINTS],
+    foot_force: [f32; NUM_FEET],
+    /// Normal contact force with the terrain per robot link, N (feet excluded).
+    body_force: Vec<f32>,
+    time: f64,
+}
+
+impl World {
+    /// A world in the template's state, with the robot standing in its default
+    /// pose at the spawn height above the terrain at the origin.
+    pub fn new(template: Arc<WorldTemplate>) -> Self {
+        let g = template.config.gravity.magnitude();
+        let params = integration_parameters(&template.config);
+        let mut world = Self {
+            state: template.state.clone(),
+            pipeline: PhysicsPipeline::new(),
+            params,
+            gravity: Vector::new(0.0, 0.0, -g),
+            q_target: template.config.robot.default_q,
+            tau: [0.0; NUM_JOINTS],
+            q: [0.0; NUM_JOINTS],
+            qd: [0.0; NUM_JOINTS],
+            foot_force: [0.0; NUM_FEET],
+            body_force: vec![0.0; template.model.links.len()],
+            time: 0.0,
+            template,
+        };
+        let spawn = world.default_state(0.0, 0.0, 0.0);
+        world.reset(&spawn);
+        world
+    }
+
+    /// The default pose at (x, y) with heading `yaw` (rad), at rest, lowered
+    /// until its lowest foot sphere rests on the terrain (1 mm clearance), so a
+    /// spawn does not start with a drop. Resets this world to find the feet.
+    pub fn default_state(&mut self, x: f32, y: f32, yaw: f32) -> RobotState {
+        let cfg = &self.template.config.robot;
+        let z = self.template.ground.height_at(x, y) + cfg.spawn_height;
+        let mut s = RobotState {
+            base_position: Vector::new(x, y, z),
+            base_rotation: Rotation::from_rotation_z(yaw),
+            base_linvel: Vector::ZERO,
+            base_angvel: Vector::ZERO,
+            q: cfg.default_q,
+            qd: [0.0; NUM_JOINTS],
+        };
+        self.reset(&s);
+        let model = &self.template.model;
+        let clearance = model
+            .feet
+            .iter()
+            .map(|f| {
+                let c = self.foot_centre(*f);
+                c.z - model.foot_radius - self.template.ground.height_at(c.x, c.y)
+            })
+            .fold(f32::INFINITY, f32::min);
+        s.base_position.z -= clearance - 1e-3;
+        s
+    }
+
+    /// World position of a foot sphere's centre, from its body's current pose
+    /// (collider poses are only refreshed by a step).
+    fn foot_centre(&self, foot: ColliderHandle) -> Vector {
+        let c = &self.state.colliders[foot];
+        let body = c.parent().expect("feet are attached to the calves");
+        let local = c.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
+        (*self.state.bodies[body].position() * local).translation
+    }
+
+    /// World positions of the four foot-sphere centres, m (FL, FR, RL, RR).
+    pub fn foot_positions(&self) -> [Vector; NUM_FEET] {
+        self.template.model.feet.map(|f| self.foot_centre(f))
+    }
+
+    /// Puts the world exactly into `s`: the physics state is restored from the
+    /// template (contacts and solver caches included), so a reset world and a
+    /// fresh world evolve identically. PD targets are set to `s.q`.
+    pub fn reset(&mut self, s: &RobotState) {
+        self.state.clone_from(&self.template.state);
+        let model = &self.template.model;
+        let root = model.links[0].body;
+        let bodies = &mut self.state.bodies;
+        bodies[root].set_position(Pose::from_parts(s.base_position, s.base_rotation), true);
+        let mb = self
+            .state
+            .multibody_joints
+            .get_multibody_mut(model.multibody)
+            .expect("the robot multibody exists for the world's lifetime");
+        // Template coordinates are exactly zero, so adding q gives q bit for bit.
+        let mut disp = [0.0; 6 + NUM_JOINTS];
+        let mut vel = [0.0; 6 + NUM_JOINTS];
+        vel[..3].copy_from_slice(&s.base_linvel.to_array());
+        vel[3..6].copy_from_slice(&s.base_angvel.to_array());
+        for (j, info) in model.joints.iter().enumerate() {
+            disp[info.dof] = s.q[j] - mb.link(info.link).map_or(0.0, |l| l.joint().coords()[3]);
+            vel[info.dof] = s.qd[j];
+        }
+        mb.apply_displacements(&disp);
+        mb.generalized_velocity_mut().copy_from_slice(&vel);
+        mb.forward_kinematics(bodies, true);
+        mb.update_rigid_bodies(bodies, true);
+        // Keep the bodies' velocities consistent with the multibody for readouts.
+        bodies[root].set_linvel(s.base_linvel, true);
+        bodies[root].set_angvel(s.base_angvel, true);
+        self.q_target = s.q;
+        self.tau = [0.0; NUM_JOINTS];
+        self.foot_force = [0.0; NUM_FEET];
+        self.body_force.fill(0.0);
+        self.time = 0.0;
+        self.read_joints();
+    }
+
+    fn multibody(&self) -> &Multibody {
+        self.state
+            .multibody_joints
+            .get_multibody(self.template.model.multibody)
+            .expect("the robot multibody exists for the world's lifetime")
+    }
+
+    fn read_joints(&mut self) {
+        let mb = self
+            .state
+            .multibody_joints
+            .get_multibody(self.template.model.multibody)
+            .expect("the robot multibody exists for the world's lifetime");
+        let vel = mb.generalized_velocity();
+        for (j, info) in self.template.model.joints.iter().enumerate() {
+            self.q[j] = mb.link(info.link).map_or(0.0, |l| l.joint().coords()[3]);
+            self.qd[j] = vel[info.dof];
+        }
+    }
+
+    /// Sets the PD position targets q*, rad, in joint order.
+    pub fn set_targets(&mut self, q_target: &[f32; NUM_JOINTS]) {
+        self.q_target = *q_target;
+    }
+
+    /// Advances the world by one physics step (dt), with PD torques from the
+    /// current targets.
+    pub fn step(&mut self) {
+        let t = &*self.template;
+        let limits = &t.config.robot.effort_limit;
+        for (j, tau) in self.tau.iter_mut().enumerate() {
+            let pd = t.kp[j] * (self.q_target[j] - self.q[j]) - t.kd[j] * self.qd[j];
+            *tau = pd.clamp(-limits[j], limits[j]);
+        }
+        for link in &t.model.links {
+            self.state.bodies[link.body].reset_torques(false);
+        }
+        for (j, info) in t.model.joints.iter().enumerate() {
+            let axis = self.state.bodies[info.child].position().rotation * info.axis_in_child;
+            let torque = axis * self.tau[j];
+            self.state.bodies[info.child].add_torque(torque, false);
+            self.state.bodies[info.parent].add_torque(-torque, false);
+        }
+        step_pipeline(
+            &mut self.pipeline,
+            &mut self.state,
+            self.gravity,
+            &self.params,
+        );
+        self.time += self.params.dt as f64;
+        self.read_joints();
+        self.read_contacts();
+    }
+
+    fn read_contacts(&mut self) {
+        let t = &*self.template;
+        let inv_dt = 1.0 / self.params.dt;
+        let force = |c: ColliderHandle| {
+            self.state
+                .narrow_phase
+                .contact_pair(t.terrain_collider, c)
+                .map_or(0.0, |p| p.total_impulse_magnitude() * inv_dt)
+        };
+        for (i, foot) in t.model.feet.iter().enumerate() {
+            self.foot_force[i] = force(*foot);
+        }
+        self.body_force.fill(0.0);
+        for (c, link) in &t.model.body_colliders {
+            let f = force(*c);
+            self.body_force[*link] += f;
+        }
+    }
+
+    /// The shared template (config, robot model, terrain).
+    pub fn template(&self) -> &Arc<WorldTemplate> {
+        &self.template
+    }
+
+    /// The terrain.
+    pub fn ground(&self) -> &Ground {
+        &self.template.ground
+    }
+
+    /// The Rapier state, for inspection (tests, rendering).
+    pub fn physics(&self) -> &PhysicsState {
+        &self.state
+    }
+
+    /// Simulated time since the last reset, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Physics time step, s.
+    pub fn dt(&self) -> f32 {
+        self.params.dt
+    }
+
+    /// Gravity vector, m/s².
+    pub fn gravity(&self) -> Vector {
+        self.gravity
+    }
+
+    /// Base (root link) pose in the world. The root frame is the fused trunk's
+    /// centre of mass with the Go2 trunk's axes (see `docs/ROBOT.md`).
+    pub fn base_pose(&self) -> Pose {
+        *self.state.bodies[self.template.model.links[0].body].position()
+    }
+
+    /// Base linear velocity (of the root COM) in the world frame, m/s.
+    ///
+    /// Read from the multibody's generalised velocity: Rapier copies velocities
+    /// to the link rigid bodies at the start of the next step, so theirs lag by one.
+    pub fn base_linvel(&self) -> Vector {
+        let v = self.multibody().generalized_velocity();
+        Vector::new(v[0], v[1], v[2])
+    }
+
+    /// Base angular velocity in the world frame, rad/s.
+    pub fn base_angvel(&self) -> Vector {
+        let v = self.multibody().generalized_velocity();
+        Vector::new(v[3], v[4], v[5])
+    }
+
+    /// Joint positions, rad.
+    pub fn q(&self) -> &[f32; NUM_JOINTS] {
+        &self.q
+    }
+
+    /// Joint velocities, rad/s.
+    pub fn qd(&self) -> &[f32; NUM_JOINTS] {
+        &self.qd
+    }
+
+    /// Torques applied during the last step, N·m (after clipping).
+    pub fn tau(&self) -> &[f32; NUM_JOINTS] {
+        &self.tau
+    }
+
+    /// Current PD targets, rad.
+    pub fn targets(&self) -> &[f32; NUM_JOINTS] {
+        &self.q_target
+    }
+
+    /// Normal contact force of each foot on the terrain during the last step, N.
+    pub fn foot_forces(&self) -> &[f32; NUM_FEET] {
+        &self.foot_force
+    }
+
+    /// Whether each foot pushed on the terrain during the last step.
+    pub fn foot_contacts(&self) -> [bool; NUM_FEET] {
+        self.foot_force.map(|f| f > 0.0)
+    }
+
+    /// Normal contact force on the terrain per link (index as in
+    /// `RobotModel::links`), feet excluded, during the last step, N.
+    pub fn body_contact_forces(&self) -> &[f32] {
+        &self.body_force
+    }
+
+    /// Whether any non-foot collider pushed on the terrain during the last step.
+    pub fn body_contact(&self) -> bool {
+        self.body_force.iter().any(|f| *f > 0.0)
+    }
+
+    /// World pose of a link (index as in `RobotModel::links`).
+    pub fn link_pose(&self, link: usize) -> Pose {
+        *self.state.bodies[self.template.model.links[link].body].position()
+    }
+
+    /// World pose of the end-effector frame (between the gripper's finger pads).
+    pub fn ee_pose(&self) -> Pose {
+        let m = &self.template.model;
+        self.link_pose(m.ee_link) * m.ee_offset
+    }
+
+    /// Centre of mass of the whole robot in the world, m (from the current
+    /// link poses; Rapier's cached world COM lags by one step).
+    pub fn center_of_mass(&self) -> Vector {
+        let mut sum = Vector::ZERO;
+        let mut mass = 0.0;
+        for link in &self.template.model.links {
+            let rb = &self.state.bodies[link.body];
+            let com = *rb.position() * rb.mass_properties().local_mprops.local_com;
+            sum += com * rb.mass();
+            mass += rb.mass();
+        }
+        sum / mass
+    }
+
+    /// Linear momentum of the robot, kg·m/s: Σ mᵢ·(Jᵢ q̇)ᵢ over the links, with
+    /// the multibody's link Jacobians and generalised velocity.
+    pub fn linear_momentum(&self) -> Vector {
+        let mb = self.multibody();
+        let v = mb.generalized_velocity();
+        let mut p = Vector::ZERO;
+        for link in &self.template.model.links {
+            let jac = mb.body_jacobian(link.link);
+            let mass = self.state.bodies[link.body].mass();
+            for (axis, out) in [&mut p.x, &mut p.y, &mut p.z].into_iter().enumerate() {
+                *out += mass * jac.row(axis).dot(&v.transpose());
+            }
+        }
+        p
+    }
+
+    /// Terrain heights (world z, m) on the 17 × 11 scan grid around the base,
+    /// aligned with its heading (yaw only). Point (i, k), with i along the
+    /// heading from −0.8 m and k across it from −0.5 m, is at `out[i * 11 + k]`.
+    pub fn height_scan(&self, out: &mut [f32; SCAN_POINTS]) {
+        for (h, [x, y]) in out.iter_mut().zip(self.scan_points()) {
+            *h = self.template.ground.height_at(x, y);
+        }
+    }
+
+    /// World (x, y) of every scan point, in the order of [`World::height_scan`].
+    pub fn scan_points(&self) -> [[f32; 2]; SCAN_POINTS] {
+        let pose = self.base_pose();
+        let (sin, cos) = heading(pose.rotation).sin_cos();
+        std::array::from_fn(|n| {
+            let (i, k) = (n / SCAN_NY, n % SCAN_NY);
+            let dx = (i as f32 - (SCAN_NX / 2) as f32) * SCAN_SPACING;
+            let dy = (k as f32 - (SCAN_NY / 2) as f32) * SCAN_SPACING;
+            [
+                pose.translation.x + cos * dx - sin * dy,
+                pose.translation.y + sin * dx + cos * dy,
+            ]
+        })
+    }
+
+    /// Height of the base above the terrain directly below it, m.
+    pub fn base_height(&self) -> f32 {
+        let p = self.base_pose().translation;
+        p.z - self.template.ground.height_at(p.x, p.y)
+    }
+
+    /// A snapshot of the robot's state, as accepted by [`World::reset`].
+    pub fn robot_state(&self) -> RobotState {
+        let pose = self.base_pose();
+        RobotState {
+            base_position: pose.translation,
+            base_rotation: pose.rotation,
+            base_linvel: self.base_linvel(),
+            base_angvel: self.base_angvel(),
+            q: self.q,
+            qd: self.qd,
+        }
+    }
+
+    /// Generalised velocity of the multibody (6 root DoFs, then joints in URDF order).
+    pub fn generalized_velocity(&self) -> Vec<f32> {
+        self.multibody()
+            .generalized_velocity()
+            .iter()
+            .copied()
+            .collect()
+    }
+}
+
+/// Heading (yaw about world z, rad) of a rotation.
+pub fn heading(r: Rotation) -> f32 {
+    let forward = r * Vector::X;
+    forward.y.atan2(forward.x)
+}
