@@ -63,14 +63,18 @@ def mirror_y(b):
 # --------------------------------------------------------------------------
 # Go2 (unitree_ros go2_description URDF, S3 in docs/ROBOT.md), link frames.
 # --------------------------------------------------------------------------
-TRUNK = body(6.921, (0.021112, 0.0, -0.005366),
-             tensor(0.02448, 0.098077, 0.107, 0.00012166, 0.0014849, -3.12e-05))
-HIP_FL = body(0.678, (-0.0054, 0.00194, -0.000105),
-              tensor(0.00048, 0.000884, 0.000596, -3.01e-06, 1.11e-06, -1.42e-06))
-THIGH_L = body(1.152, (-0.00374, -0.0223, -0.0327),
-               tensor(0.00584, 0.0058, 0.00103, 8.72e-05, -0.000289, 0.000808))
-CALF_L = body(0.154, (0.00548, -0.000975, -0.115),
-              tensor(0.00108, 0.0011, 3.29e-05, 3.4e-07, 1.72e-05, 8.28e-06))
+TRUNK = body(
+    6.921, (0.021112, 0.0, -0.005366), tensor(0.02448, 0.098077, 0.107, 0.00012166, 0.0014849, -3.12e-05)
+)
+HIP_FL = body(
+    0.678, (-0.0054, 0.00194, -0.000105), tensor(0.00048, 0.000884, 0.000596, -3.01e-06, 1.11e-06, -1.42e-06)
+)
+THIGH_L = body(
+    1.152, (-0.00374, -0.0223, -0.0327), tensor(0.00584, 0.0058, 0.00103, 8.72e-05, -0.000289, 0.000808)
+)
+CALF_L = body(
+    0.154, (0.00548, -0.000975, -0.115), tensor(0.00108, 0.0011, 3.29e-05, 3.4e-07, 1.72e-05, 8.28e-06)
+)
 FOOT = body(0.04, (0.0, 0.0, -0.213), tensor(9.6e-06, 9.6e-06, 9.6e-06))
 CALF_FOOT_L = merge(CALF_L, FOOT)
 
@@ -91,8 +95,7 @@ def hip_body(leg):
         b = mirror_y(b)
     if leg[0] == "R":  # front -> rear: x of the COM and ixy, ixz flip
         m, c, i = b
-        b = (m, [-c[0], c[1], c[2]],
-             tensor(i[0][0], i[1][1], i[2][2], -i[0][1], -i[0][2], i[1][2]))
+        b = (m, [-c[0], c[1], c[2]], tensor(i[0][0], i[1][1], i[2][2], -i[0][1], -i[0][2], i[1][2]))
     return b
 
 
@@ -100,26 +103,44 @@ def hip_body(leg):
 # WX250s (interbotix wx250s.urdf.xacro, S6), tensors rotated into link frames (W3).
 # --------------------------------------------------------------------------
 ARM_MOUNT = (0.1181, 0.0, 0.057)  # arm base_link origin in the Go2 trunk frame (S11)
-ARM_BASE = body(0.538736, (-0.0380446, 0.000613892, 0.0193354),
-                tensor(0.0006921, 0.002115, 0.002524, 1.635e-05, -4.642e-05, 6.998e-07))
-SHOULDER = body(0.480879, (2.23482e-05, 4.14609e-05, 0.0066287),
-                tensor(0.0005557, 0.000379, 0.0005889, -2.2e-09, -1.2245e-06, -3.561e-07))
-UPPER_ARM = body(0.430811, (0.0171605, 2.725e-07, 0.191323),
-                 tensor(0.003587, 0.003463, 0.0004566, 1e-10, -0.0004272, -2e-10))
-UPPER_FOREARM = body(0.234589, (0.107963, 0.000115876, 0.0),
-                     tensor(3.971e-05, 0.0008878, 0.000888, 2.3528e-06, 0.0, 0.0))
-LOWER_FOREARM = body(0.220991, (0.0374395, 0.00522252, 0.0),
-                     tensor(6.369e-05, 0.0001677, 0.0001834, 2.292e-05, 0.0, 0.0))
-WRIST = body(0.084957, (0.04236, -1.0663e-05, 0.010577),
-             tensor(2.822e-05, 3.082e-05, 3.152e-05, -1.91e-08, -2.5481e-06, 2.3e-09))
-GRIPPER = body(0.072885, (0.021631, 2.516e-07, 0.01141),
-               tensor(1.836e-05, 2.537e-05, 1.674e-05, 0.0, -4.34e-07, 0.0))
-GRIPPER_BAR = body(0.034199, (0.009687, 8.177e-07, 0.004962),
-                   tensor(2.843e-05, 7.4125e-06, 2.86e-05, 8e-10, 1.3889e-06, -6e-10))
-GRIPPER_HORN = body(0.00434, (0.000846, -1.6817e-06, 4.2e-05),
-                    tensor(1.1156e-06, 5.923e-07, 5.743e-07, 0.0, 4e-10, 3.195e-07))
-FINGER = body(0.016246, (0.013816, 0.0, 0.0),
-              tensor(1.5506e-06, 4.731e-06, 3.7467e-06, 4.56e-07, 0.0, 0.0))
+ARM_BASE = body(
+    0.538736,
+    (-0.0380446, 0.000613892, 0.0193354),
+    tensor(0.0006921, 0.002115, 0.002524, 1.635e-05, -4.642e-05, 6.998e-07),
+)
+SHOULDER = body(
+    0.480879,
+    (2.23482e-05, 4.14609e-05, 0.0066287),
+    tensor(0.0005557, 0.000379, 0.0005889, -2.2e-09, -1.2245e-06, -3.561e-07),
+)
+UPPER_ARM = body(
+    0.430811,
+    (0.0171605, 2.725e-07, 0.191323),
+    tensor(0.003587, 0.003463, 0.0004566, 1e-10, -0.0004272, -2e-10),
+)
+UPPER_FOREARM = body(
+    0.234589, (0.107963, 0.000115876, 0.0), tensor(3.971e-05, 0.0008878, 0.000888, 2.3528e-06, 0.0, 0.0)
+)
+LOWER_FOREARM = body(
+    0.220991, (0.0374395, 0.00522252, 0.0), tensor(6.369e-05, 0.0001677, 0.0001834, 2.292e-05, 0.0, 0.0)
+)
+WRIST = body(
+    0.084957,
+    (0.04236, -1.0663e-05, 0.010577),
+    tensor(2.822e-05, 3.082e-05, 3.152e-05, -1.91e-08, -2.5481e-06, 2.3e-09),
+)
+GRIPPER = body(
+    0.072885, (0.021631, 2.516e-07, 0.01141), tensor(1.836e-05, 2.537e-05, 1.674e-05, 0.0, -4.34e-07, 0.0)
+)
+GRIPPER_BAR = body(
+    0.034199,
+    (0.009687, 8.177e-07, 0.004962),
+    tensor(2.843e-05, 7.4125e-06, 2.86e-05, 8e-10, 1.3889e-06, -6e-10),
+)
+GRIPPER_HORN = body(
+    0.00434, (0.000846, -1.6817e-06, 4.2e-05), tensor(1.1156e-06, 5.923e-07, 5.743e-07, 0.0, 4e-10, 3.195e-07)
+)
+FINGER = body(0.016246, (0.013816, 0.0, 0.0), tensor(1.5506e-06, 4.731e-06, 3.7467e-06, 4.56e-07, 0.0, 0.0))
 EE_ARM_X, HORN_X, FINGERS_X, EE_GRIPPER_X = 0.043, 0.0055, 0.023, 0.027575
 FINGER_OPENING = 0.015  # each finger at +-15 mm: the closed 30 mm gripper (fixed, not actuated)
 # Gripper in the gripper_link frame: link + bar + horn + both fingers (dummy links dropped).
@@ -138,16 +159,61 @@ EE_IN_GRIPPER = (EE_ARM_X + FINGERS_X + EE_GRIPPER_X, 0.0, 0.0)  # 0.093575: bet
 # firmware velocity limit is pi rad/s on every servo (S7).
 ARM = [
     ("shoulder_link", "base", None, (0, 0, 1), (-3.14158, 3.14158), 4.1, math.pi, SHOULDER, "waist"),
-    ("upper_arm_link", "shoulder_link", (0, 0, 0.03865), (0, 1, 0), (-1.884956, 1.989675), 8.2,
-     math.pi, UPPER_ARM, "shoulder"),
-    ("upper_forearm_link", "upper_arm_link", (0.04975, 0, 0.25), (0, 1, 0), (-2.146755, 1.605703),
-     8.2, math.pi, UPPER_FOREARM, "elbow"),
-    ("lower_forearm_link", "upper_forearm_link", (0.175, 0, 0), (1, 0, 0), (-3.14158, 3.14158),
-     4.1, math.pi, LOWER_FOREARM, "forearm_roll"),
-    ("wrist_link", "lower_forearm_link", (0.075, 0, 0), (0, 1, 0), (-1.745329, 2.146755), 4.1,
-     math.pi, WRIST, "wrist_angle"),
-    ("gripper_link", "wrist_link", (0.065, 0, 0), (1, 0, 0), (-3.14158, 3.14158), 1.5, math.pi,
-     GRIPPER_FUSED, "wrist_rotate"),
+    (
+        "upper_arm_link",
+        "shoulder_link",
+        (0, 0, 0.03865),
+        (0, 1, 0),
+        (-1.884956, 1.989675),
+        8.2,
+        math.pi,
+        UPPER_ARM,
+        "shoulder",
+    ),
+    (
+        "upper_forearm_link",
+        "upper_arm_link",
+        (0.04975, 0, 0.25),
+        (0, 1, 0),
+        (-2.146755, 1.605703),
+        8.2,
+        math.pi,
+        UPPER_FOREARM,
+        "elbow",
+    ),
+    (
+        "lower_forearm_link",
+        "upper_forearm_link",
+        (0.175, 0, 0),
+        (1, 0, 0),
+        (-3.14158, 3.14158),
+        4.1,
+        math.pi,
+        LOWER_FOREARM,
+        "forearm_roll",
+    ),
+    (
+        "wrist_link",
+        "lower_forearm_link",
+        (0.075, 0, 0),
+        (0, 1, 0),
+        (-1.745329, 2.146755),
+        4.1,
+        math.pi,
+        WRIST,
+        "wrist_angle",
+    ),
+    (
+        "gripper_link",
+        "wrist_link",
+        (0.065, 0, 0),
+        (1, 0, 0),
+        (-3.14158, 3.14158),
+        1.5,
+        math.pi,
+        GRIPPER_FUSED,
+        "wrist_rotate",
+    ),
 ]
 ARM_SHOULDER_IN_BASE = (0.0, 0.0, 0.072)  # shoulder_link origin in the arm base_link
 
@@ -190,12 +256,12 @@ def vec(v):
 def inertial_xml(b, indent="    "):
     m, c, i = b
     return (
-        f'{indent}<inertial>\n'
+        f"{indent}<inertial>\n"
         f'{indent}  <origin xyz="{vec(c)}" rpy="0 0 0"/>\n'
         f'{indent}  <mass value="{f(m)}"/>\n'
         f'{indent}  <inertia ixx="{f(i[0][0])}" ixy="{f(i[0][1])}" ixz="{f(i[0][2])}" '
         f'iyy="{f(i[1][1])}" iyz="{f(i[1][2])}" izz="{f(i[2][2])}"/>\n'
-        f'{indent}</inertial>\n'
+        f"{indent}</inertial>\n"
     )
 
 
@@ -203,8 +269,10 @@ def shape_xml(kind, geometry, xyz, rpy=(0, 0, 0), indent="    "):
     origin = f'<origin xyz="{vec(xyz)}" rpy="{vec(rpy)}"/>'
     out = ""
     for tag in ("visual", "collision"):
-        out += (f'{indent}<{tag}>\n{indent}  {origin}\n'
-                f'{indent}  <geometry><{kind} {geometry}/></geometry>\n{indent}</{tag}>\n')
+        out += (
+            f"{indent}<{tag}>\n{indent}  {origin}\n"
+            f"{indent}  <geometry><{kind} {geometry}/></geometry>\n{indent}</{tag}>\n"
+        )
     return out
 
 
@@ -231,7 +299,7 @@ def joint_xml(name, parent, child, xyz, axis, limits, effort, velocity):
         f'    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
         f'    <origin xyz="{vec(xyz)}" rpy="0 0 0"/>\n    <axis xyz="{vec(axis)}"/>\n'
         f'    <limit lower="{f(lo)}" upper="{f(hi)}" effort="{f(effort)}" velocity="{f(velocity)}"/>\n'
-        f'  </joint>\n'
+        f"  </joint>\n"
     )
 
 
@@ -247,48 +315,98 @@ def generate() -> str:
     ]
     root_inertial = (ROOT_TRUNK_FRAME[0], (0.0, 0.0, 0.0), ROOT_TRUNK_FRAME[2])
     arm_base = tuple(ARM_MOUNT[k] for k in range(3))
-    out.append(link_xml("base", root_inertial, [
-        box((0.3762, 0.0935, 0.114), in_root((0, 0, 0))),
-        cylinder(0.05, 0.09, in_root((0.285, 0, 0.01))),
-        sphere(0.047, in_root((0.293, 0, -0.06))),
-        box((0.2335, 0.1531, 0.0716), in_root(tuple(arm_base[k] + (-0.0402, 0, 0.0358)[k]
-                                                  for k in range(3)))),
-    ]))
+    out.append(
+        link_xml(
+            "base",
+            root_inertial,
+            [
+                box((0.3762, 0.0935, 0.114), in_root((0, 0, 0))),
+                cylinder(0.05, 0.09, in_root((0.285, 0, 0.01))),
+                sphere(0.047, in_root((0.293, 0, -0.06))),
+                box(
+                    (0.2335, 0.1531, 0.0716),
+                    in_root(tuple(arm_base[k] + (-0.0402, 0, 0.0358)[k] for k in range(3))),
+                ),
+            ],
+        )
+    )
     for leg in ("FL", "FR", "RL", "RR"):
         sx = 1.0 if leg[0] == "F" else -1.0
         sy = 1.0 if leg[1] == "L" else -1.0
         thigh = THIGH_L if sy > 0 else mirror_y(THIGH_L)
         calf = CALF_FOOT_L if sy > 0 else mirror_y(CALF_FOOT_L)
         thigh_limits = LEG_LIMITS["thigh_front" if sx > 0 else "thigh_rear"]
-        out.append(joint_xml(f"{leg}_hip_joint", "base", f"{leg}_hip",
-                             in_root((sx * HIP_X, sy * HIP_Y, 0)), (1, 0, 0), *LEG_LIMITS["hip"]))
-        out.append(link_xml(f"{leg}_hip", hip_body(leg), [
-            cylinder(0.046, 0.04, (0, sy * 0.08, 0), (math.pi / 2, 0, 0)),
-        ]))
-        out.append(joint_xml(f"{leg}_thigh_joint", f"{leg}_hip", f"{leg}_thigh",
-                             (0, sy * THIGH_Y, 0), (0, 1, 0), *thigh_limits))
-        out.append(link_xml(f"{leg}_thigh", thigh, [
-            box((0.213, 0.0245, 0.034), (0, 0, -0.1065), (0, math.pi / 2, 0)),
-        ]))
-        out.append(joint_xml(f"{leg}_calf_joint", f"{leg}_thigh", f"{leg}_calf",
-                             (0, 0, -LEG_LEN), (0, 1, 0), *LEG_LIMITS["calf"]))
-        out.append(link_xml(f"{leg}_calf", calf, [
-            cylinder(0.013, 0.12, (0.01, 0, -0.06), (0, -0.2, 0)),
-            cylinder(0.011, 0.065, (0.02, 0, -0.148), (0, 0.05, 0)),
-            sphere(FOOT_RADIUS, FOOT_CENTRE_IN_CALF),
-        ]))
+        out.append(
+            joint_xml(
+                f"{leg}_hip_joint",
+                "base",
+                f"{leg}_hip",
+                in_root((sx * HIP_X, sy * HIP_Y, 0)),
+                (1, 0, 0),
+                *LEG_LIMITS["hip"],
+            )
+        )
+        out.append(
+            link_xml(
+                f"{leg}_hip",
+                hip_body(leg),
+                [
+                    cylinder(0.046, 0.04, (0, sy * 0.08, 0), (math.pi / 2, 0, 0)),
+                ],
+            )
+        )
+        out.append(
+            joint_xml(
+                f"{leg}_thigh_joint",
+                f"{leg}_hip",
+                f"{leg}_thigh",
+                (0, sy * THIGH_Y, 0),
+                (0, 1, 0),
+                *thigh_limits,
+            )
+        )
+        out.append(
+            link_xml(
+                f"{leg}_thigh",
+                thigh,
+                [
+                    box((0.213, 0.0245, 0.034), (0, 0, -0.1065), (0, math.pi / 2, 0)),
+                ],
+            )
+        )
+        out.append(
+            joint_xml(
+                f"{leg}_calf_joint",
+                f"{leg}_thigh",
+                f"{leg}_calf",
+                (0, 0, -LEG_LEN),
+                (0, 1, 0),
+                *LEG_LIMITS["calf"],
+            )
+        )
+        out.append(
+            link_xml(
+                f"{leg}_calf",
+                calf,
+                [
+                    cylinder(0.013, 0.12, (0.01, 0, -0.06), (0, -0.2, 0)),
+                    cylinder(0.011, 0.065, (0.02, 0, -0.148), (0, 0.05, 0)),
+                    sphere(FOOT_RADIUS, FOOT_CENTRE_IN_CALF),
+                ],
+            )
+        )
     for link, parent, xyz, axis, limits, effort, vel, b, joint in ARM:
         if xyz is None:  # the waist sits on the arm base, which is fused into the root
             xyz = in_root(tuple(ARM_MOUNT[k] + ARM_SHOULDER_IN_BASE[k] for k in range(3)))
         out.append(joint_xml(joint, parent, link, xyz, axis, limits, effort, vel))
         out.append(link_xml(link, b, [box(s, c) for s, c in ARM_BOXES[link]]))
     out.append(
-        '  <!-- End-effector frame (ee_gripper_link of the WX250s: between the finger pads). -->\n'
+        "  <!-- End-effector frame (ee_gripper_link of the WX250s: between the finger pads). -->\n"
         '  <link name="ee_gripper_link"/>\n'
         '  <joint name="ee_gripper" type="fixed">\n'
         '    <parent link="gripper_link"/>\n    <child link="ee_gripper_link"/>\n'
         f'    <origin xyz="{vec(EE_IN_GRIPPER)}" rpy="0 0 0"/>\n'
-        '  </joint>\n'
+        "  </joint>\n"
     )
     out.append("</robot>\n")
     return "".join(out)

@@ -23,9 +23,14 @@ import mujoco
 import numpy as np
 
 URDF = Path(__file__).resolve().parents[2] / "assets" / "go2_wx250s.urdf"
-JOINTS = [
-    f"{leg}_{part}_joint" for leg in ("FL", "FR", "RL", "RR") for part in ("hip", "thigh", "calf")
-] + ["waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotate"]
+JOINTS = [f"{leg}_{part}_joint" for leg in ("FL", "FR", "RL", "RR") for part in ("hip", "thigh", "calf")] + [
+    "waist",
+    "shoulder",
+    "elbow",
+    "forearm_roll",
+    "wrist_angle",
+    "wrist_rotate",
+]
 
 
 def build(floor: bool = False, gravity: float = 1.62, dt: float = 0.005) -> mujoco.MjModel:

@@ -179,6 +179,11 @@ impl RobotConfig {
         }
     }
 
+    /// One figure of the joints' PD groups per joint, e.g. `per_joint(|g| g.kp)`.
+    pub fn per_joint(&self, field: impl Fn(&PdGroup) -> f32) -> [f32; NUM_JOINTS] {
+        std::array::from_fn(|j| field(self.group(j)))
+    }
+
     /// Checks the figures for values that would make the physics meaningless.
     pub fn validate(&self) -> Result<(), String> {
         for (name, g) in [("legs", &self.legs), ("arm", &self.arm)] {

@@ -88,12 +88,8 @@ impl WorldTemplate {
         let mut pipeline = PhysicsPipeline::new();
         step_pipeline(&mut pipeline, &mut state, Vector::ZERO, &params);
 
-        let mut kp = [0.0; NUM_JOINTS];
-        let mut kd = [0.0; NUM_JOINTS];
-        for j in 0..NUM_JOINTS {
-            kp[j] = config.robot.group(j).kp;
-            kd[j] = config.robot.group(j).kd;
-        }
+        let kp = config.robot.per_joint(|g| g.kp);
+        let kd = config.robot.per_joint(|g| g.kd);
         Ok(Arc::new(Self {
             config,
             model,

@@ -226,9 +226,8 @@ fn standing_height_matches_mujoco() {
     let mut world = World::new(t);
     let stance = stand(&mut world, 5.0);
     let ours: f32 = stance.base_height[800..].iter().sum::<f32>() / 200.0;
-    let kp: Vec<f32> = (0..NUM_JOINTS).map(|j| cfg.group(j).kp).collect();
-    let kd: Vec<f32> = (0..NUM_JOINTS).map(|j| cfg.group(j).kd).collect();
-    let armature: Vec<f32> = (0..NUM_JOINTS).map(|j| cfg.group(j).armature).collect();
+    let (kp, kd) = (cfg.per_joint(|g| g.kp), cfg.per_joint(|g| g.kd));
+    let armature = cfg.per_joint(|g| g.armature);
     let reply = mujoco(json!({
         "cmd": "stand", "gravity": Gravity::Moon.magnitude(), "duration": 5.0, "dt": 0.005,
         "q_default": cfg.default_q, "kp": kp, "kd": kd, "effort": cfg.effort_limit,

@@ -111,6 +111,7 @@ fn zero_gravity_internal_torques_keep_the_centre_of_mass() {
     // What drift remains is the integrator's first-order error: it halves with dt.
     let finer = floating_com_drift(0.0025, 0.25);
     let ratio = finer / drift;
+    eprintln!("COM drift {drift:e} m at 5 ms, {finer:e} m at 2.5 ms");
     assert!(
         (0.35..0.65).contains(&ratio),
         "drift {drift} m at 5 ms, {finer} m at 2.5 ms"
