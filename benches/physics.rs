@@ -21,12 +21,16 @@ fn physics(c: &mut Criterion) {
 
     let n = 256;
     let mut pool = WorldPool::new(&template, n);
-    let targets: Vec<f32> = (0..n).flat_map(|_| template.config.robot.default_q).collect();
+    let targets: Vec<f32> = (0..n)
+        .flat_map(|_| template.config.robot.default_q)
+        .collect();
     assert_eq!(targets.len(), n * NUM_JOINTS);
     pool.step(&targets, 50);
     group.throughput(Throughput::Elements(2 * n as u64));
     group.sample_size(10);
-    group.bench_function("pool_256_decimation_2", |b| b.iter(|| pool.step(black_box(&targets), 2)));
+    group.bench_function("pool_256_decimation_2", |b| {
+        b.iter(|| pool.step(black_box(&targets), 2))
+    });
     group.finish();
 }
 

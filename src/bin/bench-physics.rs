@@ -99,8 +99,9 @@ fn main() {
         .flat_map(|w| w.template().config.robot.default_q)
         .collect();
     assert_eq!(targets.len(), args.worlds * NUM_JOINTS);
-    pool.step(&targets, 50); // warm-up: settle onto the ground
-    // Two physics steps per call, as at the policy's decimation of 2.
+    // Warm-up: settle onto the ground. Then two physics steps per call, as at
+    // the policy's decimation of 2.
+    pool.step(&targets, 50);
     let calls = args.steps / 2;
     let start = Instant::now();
     for _ in 0..calls {
