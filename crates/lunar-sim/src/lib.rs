@@ -7,11 +7,15 @@
 //!
 //! Data flows one way: [`config::WorldConfig`] → [`world::WorldTemplate`]
 //! (robot + terrain, built once) → [`world::World`] (one per environment) →
-//! [`pool::WorldPool`].
+//! [`pool::WorldPool`]; and the task on top: [`task::TaskConfig`] →
+//! [`task::Env`] (observations, rewards, constraint violations, domain
+//! randomisation) → [`env::EnvPool`] (flat buffers, auto-reset, rayon).
 
 pub mod config;
+pub mod env;
 pub mod ground;
 pub mod pool;
 pub mod robot;
+pub mod task;
 pub mod terrain;
 pub mod world;

@@ -348,6 +348,30 @@ impl World {
         }
     }
 
+    /// Scales the mass and inertia of the given links (indices into
+    /// `RobotModel::links`) to `scale` × their URDF values. Takes effect at the
+    /// next step (Rapier recomputes mass properties then). A reset undoes it.
+    pub fn scale_link_masses(&mut self, links: &[usize], scale: f32) {
+        if scale == 1.0 {
+            return;
+        }
+        for &i in links {
+            let body = self.template.model.links[i].body;
+            let mut mp = self.template.state.bodies[body]
+                .mass_properties()
+                .local_mprops;
+            mp.set_mass(mp.mass() * scale, true);
+            self.state.bodies[body].set_additional_mass_properties(mp, true);
+        }
+    }
+
+    /// Sets the Coulomb friction coefficient of the four feet.
+    pub fn set_foot_friction(&mut self, friction: f32) {
+        for foot in self.template.model.feet {
+            self.state.colliders[foot].set_friction(friction);
+        }
+    }
+
     /// The shared template (config, robot model, terrain).
     pub fn template(&self) -> &Arc<WorldTemplate> {
         &self.template

@@ -1,0 +1,226 @@
+//! The vectorised lunar reach environment: N [`Env`]s behind flat,
+//! preallocated f32 buffers, stepped in parallel with rayon, with auto-reset.
+//!
+//! A trainer drives it through [`EnvPool::reset`] and [`EnvPool::step`] and
+//! reads the buffers; `cat-rl`'s `VecEnv` trait and the Python bindings are
+//! thin adapters over this type. Environment i always uses RNG stream
+//! `seed + i`, so parallel stepping gives the same buffers as stepping one by one.
+
+use std::sync::Arc;
+
+use rapier3d::prelude::*;
+use rayon::prelude::*;
+
+use crate::config::NUM_JOINTS;
+use crate::task::constraint::{JointLimits, NUM_CONSTRAINTS};
+use crate::task::{Env, EpisodeInfo, TaskConfig, TaskShared, ACTION_DIM, OBS_DIM};
+use crate::world::{World, WorldTemplate};
+
+/// N environments of the lunar reach task.
+pub struct EnvPool {
+    shared: Arc<TaskShared>,
+    envs: Vec<Env>,
+    obs: Vec<f32>,
+    rewards: Vec<f32>,
+    violations: Vec<f32>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+    finished: Vec<Option<EpisodeInfo>>,
+}
+
+impl EnvPool {
+    /// Builds the world template (robot, terrain) once and `num_envs` environments on it.
+    pub fn new(config: TaskConfig, num_envs: usize, seed: u64) -> Result<Self, String> {
+        config.validate()?;
+        if num_envs == 0 {
+            return Err("num_envs must be at least 1".into());
+        }
+        let template = WorldTemplate::new(config.world.clone())?;
+        let shared = Arc::new(task_shared(config, &template));
+        let envs: Vec<Env> = (0..num_envs)
+            .into_par_iter()
+            .map(|i| {
+                Env::new(
+                    World::new(template.clone()),
+                    &shared,
+                    seed.wrapping_add(i as u64),
+                )
+            })
+            .collect();
+        let mut pool = Self {
+            shared,
+            envs,
+            obs: vec![0.0; num_envs * OBS_DIM],
+            rewards: vec![0.0; num_envs],
+            violations: vec![0.0; num_envs * NUM_CONSTRAINTS],
+            terminated: vec![false; num_envs],
+            truncated: vec![false; num_envs],
+            finished: vec![None; num_envs],
+        };
+        pool.reset();
+        Ok(pool)
+    }
+
+    /// Starts a new episode in every environment and refreshes the observations.
+    pub fn reset(&mut self) {
+        let shared = &*self.shared;
+        self.envs
+            .par_iter_mut()
+            .zip(self.obs.par_chunks_mut(OBS_DIM))
+            .for_each(|(env, obs)| {
+                env.reset(shared);
+                env.observe(shared, obs);
+            });
+        self.rewards.fill(0.0);
+        self.violations.fill(0.0);
+        self.terminated.fill(false);
+        self.truncated.fill(false);
+        self.finished.fill(None);
+    }
+
+    /// One policy step of every environment. `actions` is N × 18, row per env.
+    /// Finished environments are reset; their observation row is then the new
+    /// episode's first observation, and [`EnvPool::finished`] holds the old
+    /// episode's statistics.
+    pub fn step(&mut self, actions: &[f32]) -> Result<(), String> {
+        let n = self.envs.len();
+        if actions.len() != n * ACTION_DIM {
+            return Err(format!(
+                "actions must hold {n} x {ACTION_DIM} = {} values, got {}",
+                n * ACTION_DIM,
+                actions.len()
+            ));
+        }
+        if let Some(i) = actions.iter().position(|a| !a.is_finite()) {
+            return Err(format!(
+                "action {} of env {} is not finite",
+                i % ACTION_DIM,
+                i / ACTION_DIM
+            ));
+        }
+        let shared = &*self.shared;
+        let chunk = n.div_ceil(rayon::current_num_threads()).max(1);
+        (
+            self.envs.par_iter_mut(),
+            self.obs.par_chunks_mut(OBS_DIM),
+            self.rewards.par_iter_mut(),
+            self.violations.par_chunks_mut(NUM_CONSTRAINTS),
+            self.terminated.par_iter_mut(),
+            self.truncated.par_iter_mut(),
+            self.finished.par_iter_mut(),
+            actions.par_chunks(ACTION_DIM),
+        )
+            .into_par_iter()
+            .with_min_len(chunk)
+            .for_each(|(env, obs, reward, viol, term, trunc, finished, action)| {
+                let (r, info) = env.step_autoreset(action, shared);
+                *reward = r.reward;
+                viol.copy_from_slice(&r.violations);
+                *term = r.terminated;
+                *trunc = r.truncated;
+                *finished = info;
+                env.observe(shared, obs);
+            });
+        Ok(())
+    }
+
+    /// Number of environments.
+    pub fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Observations, N × [`OBS_DIM`].
+    pub fn observations(&self) -> &[f32] {
+        &self.obs
+    }
+
+    /// Rewards of the last step, N.
+    pub fn rewards(&self) -> &[f32] {
+        &self.rewards
+    }
+
+    /// Raw constraint violations of the last step, N × 11 (see `CONSTRAINT_NAMES`).
+    pub fn violations(&self) -> &[f32] {
+        &self.violations
+    }
+
+    /// Episodes ended by a hard constraint at the last step, N.
+    pub fn terminated(&self) -> &[bool] {
+        &self.terminated
+    }
+
+    /// Episodes ended by the time limit at the last step, N.
+    pub fn truncated(&self) -> &[bool] {
+        &self.truncated
+    }
+
+    /// Statistics of the episodes that ended at the last step (None elsewhere).
+    pub fn finished(&self) -> &[Option<EpisodeInfo>] {
+        &self.finished
+    }
+
+    /// The environments.
+    pub fn envs(&self) -> &[Env] {
+        &self.envs
+    }
+
+    /// The environments, mutable (tests, scripted set-ups).
+    pub fn envs_mut(&mut self) -> &mut [Env] {
+        &mut self.envs
+    }
+
+    /// The shared task facts and configuration.
+    pub fn shared(&self) -> &TaskShared {
+        &self.shared
+    }
+
+    /// Starts a new episode in environment `i` only.
+    pub fn reset_env(&mut self, i: usize) {
+        let shared = &*self.shared;
+        self.envs[i].reset(shared);
+        self.envs[i].observe(shared, &mut self.obs[i * OBS_DIM..(i + 1) * OBS_DIM]);
+    }
+
+    /// Re-writes every observation from the current states (after editing envs by hand).
+    pub fn refresh_observations(&mut self) {
+        let shared = &*self.shared;
+        self.envs
+            .par_iter_mut()
+            .zip(self.obs.par_chunks_mut(OBS_DIM))
+            .for_each(|(env, obs)| env.observe(shared, obs));
+    }
+}
+
+/// The facts every environment needs, derived once from the template.
+pub fn task_shared(config: TaskConfig, template: &Arc<WorldTemplate>) -> TaskShared {
+    let model = &template.model;
+    let robot = &config.world.robot;
+    let ranges: [[f32; 2]; NUM_JOINTS] = std::array::from_fn(|j| model.joints[j].limits);
+    let limits = JointLimits::new(
+        &ranges,
+        &robot.velocity_limit,
+        &robot.effort_limit,
+        &config.constraints,
+    );
+    let weight = model.total_mass * config.world.gravity.magnitude();
+    // EE orientation in the base frame at the default pose (heading 0).
+    let mut world = World::new(template.clone());
+    let s = world.default_state(0.0, 0.0, 0.0);
+    world.reset(&s);
+    let ee_default = world.base_pose().rotation.inverse() * world.ee_pose().rotation;
+    let arm_links: Vec<usize> = model.joints[12..]
+        .iter()
+        .filter_map(|j| model.links.iter().position(|l| l.body == j.child))
+        .collect();
+    let quadruped_links = (0..model.links.len())
+        .filter(|i| !arm_links.contains(i))
+        .collect();
+    TaskShared {
+        config,
+        limits,
+        weight,
+        ee_default: Rotation::from_xyzw(ee_default.x, ee_default.y, ee_default.z, ee_default.w)
+            .normalize(),
+        quadruped_links,
+    }
+}

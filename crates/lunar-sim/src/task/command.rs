@@ -1,0 +1,88 @@
+//! The command: a target end-effector pose in the world frame, drawn at reset
+//! and fixed for the episode (SPEC §4).
+
+use rand::Rng;
+use rapier3d::glamx::EulerRot;
+use rapier3d::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::ground::Ground;
+
+/// Where targets are drawn.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CommandConfig {
+    /// Radius of the cylinder around the robot's spawn XY, m (uniform over its area).
+    pub radius: f32,
+    /// Lowest target height above the local ground, m.
+    pub min_height: f32,
+    /// Span of target heights above `min_height`, m.
+    pub height_span: f32,
+    /// Bound of the roll, pitch and yaw offsets from the default EE orientation, rad.
+    pub max_angle: f32,
+}
+
+impl Default for CommandConfig {
+    fn default() -> Self {
+        Self {
+            radius: 1.2,
+            min_height: 0.1,
+            height_span: 0.7,
+            max_angle: 30f32.to_radians(),
+        }
+    }
+}
+
+impl CommandConfig {
+    /// All extents must be non-negative.
+    pub fn validate(&self) -> Result<(), String> {
+        let ok = [
+            self.radius,
+            self.min_height,
+            self.height_span,
+            self.max_angle,
+        ]
+        .iter()
+        .all(|v| *v >= 0.0 && v.is_finite());
+        if !ok {
+            return Err("command: radius, heights and max_angle must be finite and >= 0".into());
+        }
+        Ok(())
+    }
+}
+
+/// Draws a target pose. `centre` is the robot's XY at reset, `heading` its yaw
+/// (rad), and `ee_default` the EE orientation in the base frame at the default
+/// pose. The orientation is the default one at that heading, rotated in its own
+/// frame by roll, pitch and yaw offsets, each uniform in ±`max_angle`.
+pub fn sample_target<R: Rng>(
+    rng: &mut R,
+    cfg: &CommandConfig,
+    ground: &Ground,
+    centre: [f32; 2],
+    heading: f32,
+    ee_default: Rotation,
+) -> Pose {
+    let r = cfg.radius * rng.random::<f32>().sqrt();
+    let phi = rng.random_range(0.0..std::f32::consts::TAU);
+    let (x, y) = (centre[0] + r * phi.cos(), centre[1] + r * phi.sin());
+    let z = ground.height_at(x, y) + cfg.min_height + cfg.height_span * rng.random::<f32>();
+    let mut angle = || {
+        if cfg.max_angle > 0.0 {
+            rng.random_range(-cfg.max_angle..=cfg.max_angle)
+        } else {
+            0.0
+        }
+    };
+    let (roll, pitch, yaw) = (angle(), angle(), angle());
+    let offset = Rotation::from_euler(EulerRot::ZYX, yaw, pitch, roll);
+    let rotation = Rotation::from_rotation_z(heading) * ee_default * offset;
+    Pose::from_parts(Vector::new(x, y, z), rotation)
+}
+
+/// Angle of the rotation taking `a` to `b`, rad in [0, π].
+pub fn rotation_angle(a: Rotation, b: Rotation) -> f32 {
+    let rel = a.inverse() * b;
+    let v = Vector::new(rel.x, rel.y, rel.z).length();
+    2.0 * v.atan2(rel.w.abs())
+}

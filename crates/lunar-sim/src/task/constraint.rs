@@ -1,0 +1,216 @@
+//! The 11 constraints of SPEC §5 as raw violations c ≥ 0 (0 when satisfied).
+//!
+//! The environment only reports violations; turning them into termination
+//! probabilities (CaT) is the trainer's job. Hard constraints (p = 1) also end
+//! the episode here.
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::{NUM_FEET, NUM_JOINTS};
+
+/// Number of constraints.
+pub const NUM_CONSTRAINTS: usize = 11;
+
+/// Constraint names in the column order of the violation buffer.
+pub const CONSTRAINT_NAMES: [&str; NUM_CONSTRAINTS] = [
+    "joint_position",
+    "joint_velocity",
+    "joint_torque",
+    "base_speed",
+    "base_tilt",
+    "foot_force_std",
+    "body_contact",
+    "fall",
+    "min_height",
+    "max_height",
+    "foot_impact",
+];
+
+/// Which constraints are hard (p = 1): they terminate and reset the episode.
+pub const HARD: [bool; NUM_CONSTRAINTS] = [
+    false, false, false, false, false, false, true, true, true, true, true,
+];
+
+/// CaT termination probabilities (p_min, p_max) per constraint, SPEC §5.
+pub const P_RANGE: [(f32, f32); NUM_CONSTRAINTS] = [
+    (0.05, 0.9),
+    (0.05, 0.9),
+    (0.05, 0.25),
+    (0.05, 0.25),
+    (0.05, 0.9),
+    (0.05, 0.25),
+    (1.0, 1.0),
+    (1.0, 1.0),
+    (1.0, 1.0),
+    (1.0, 1.0),
+    (1.0, 1.0),
+];
+
+/// Limits of the constraints (SI units).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ConstraintConfig {
+    /// Soft joint range as a fraction of the URDF range, centred in it.
+    pub soft_joint_range: f32,
+    /// Nominal torque as a fraction of each joint's torque limit.
+    pub nominal_torque: f32,
+    /// Maximum base linear speed, m/s.
+    pub max_base_speed: f32,
+    /// Maximum base roll or pitch, rad.
+    pub max_base_tilt: f32,
+    /// Maximum standard deviation of the four foot normal forces, as a
+    /// fraction of the robot's weight (m·g).
+    pub max_foot_force_std: f32,
+    /// Tilt of the base z axis from vertical beyond which the robot has fallen, rad.
+    pub fall_tilt: f32,
+    /// Minimum base height above the terrain, m.
+    pub min_height: f32,
+    /// Maximum base height above the terrain, m (low hops allowed, flights not).
+    pub max_height: f32,
+    /// Maximum foot impact force over the physics substeps, as a multiple of the weight.
+    pub max_foot_force: f32,
+}
+
+impl Default for ConstraintConfig {
+    fn default() -> Self {
+        Self {
+            soft_joint_range: 0.95,
+            nominal_torque: 0.8,
+            max_base_speed: 0.25,
+            max_base_tilt: 0.3,
+            max_foot_force_std: 0.25,
+            fall_tilt: std::f32::consts::FRAC_PI_2,
+            min_height: 0.12,
+            max_height: 0.6,
+            max_foot_force: 3.0,
+        }
+    }
+}
+
+impl ConstraintConfig {
+    /// Ranges must be sensible; the message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.soft_joint_range > 0.0 && self.soft_joint_range <= 1.0) {
+            return Err("constraints.soft_joint_range must be in (0, 1]".into());
+        }
+        if !(self.nominal_torque > 0.0 && self.nominal_torque <= 1.0) {
+            return Err("constraints.nominal_torque must be in (0, 1]".into());
+        }
+        let positive = [
+            ("max_base_speed", self.max_base_speed),
+            ("max_base_tilt", self.max_base_tilt),
+            ("max_foot_force_std", self.max_foot_force_std),
+            ("fall_tilt", self.fall_tilt),
+            ("max_foot_force", self.max_foot_force),
+        ];
+        for (name, v) in positive {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(format!("constraints.{name} must be > 0"));
+            }
+        }
+        if !(0.0 <= self.min_height && self.min_height < self.max_height) {
+            return Err("constraints: need 0 <= min_height < max_height".into());
+        }
+        Ok(())
+    }
+}
+
+/// What the constraints look at after a policy step (SI units).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ConstraintInputs {
+    /// Joint positions, rad.
+    pub q: [f32; NUM_JOINTS],
+    /// Joint velocities, rad/s.
+    pub qd: [f32; NUM_JOINTS],
+    /// Applied joint torques, N·m.
+    pub tau: [f32; NUM_JOINTS],
+    /// Base linear velocity, m/s.
+    pub base_linvel: [f32; 3],
+    /// Base roll and pitch, rad.
+    pub roll_pitch: [f32; 2],
+    /// Angle between the base z axis and the world's vertical, rad.
+    pub tilt: f32,
+    /// Base height above the terrain under it, m.
+    pub height: f32,
+    /// Foot normal forces at the end of the step, N.
+    pub foot_forces: [f32; NUM_FEET],
+    /// Largest normal force of any foot over the physics substeps, N.
+    pub peak_foot_force: f32,
+    /// Total normal contact force on non-foot bodies over the substeps (max), N.
+    pub body_contact_force: f32,
+}
+
+/// Per-joint limits the constraints compare against.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointLimits {
+    /// Soft joint range (lower, upper), rad.
+    pub soft_range: [[f32; 2]; NUM_JOINTS],
+    /// Speed limit, rad/s.
+    pub velocity: [f32; NUM_JOINTS],
+    /// Nominal torque, N·m.
+    pub torque: [f32; NUM_JOINTS],
+}
+
+impl JointLimits {
+    /// Soft ranges centred in the URDF `ranges`, scaled by `cfg.soft_joint_range`.
+    pub fn new(
+        ranges: &[[f32; 2]; NUM_JOINTS],
+        velocity: &[f32; NUM_JOINTS],
+        effort: &[f32; NUM_JOINTS],
+        cfg: &ConstraintConfig,
+    ) -> Self {
+        let soft_range = ranges.map(|[lo, hi]| {
+            let (mid, half) = ((lo + hi) / 2.0, (hi - lo) / 2.0 * cfg.soft_joint_range);
+            [mid - half, mid + half]
+        });
+        Self {
+            soft_range,
+            velocity: *velocity,
+            torque: effort.map(|e| e * cfg.nominal_torque),
+        }
+    }
+}
+
+/// Largest excess of |x| (or of x outside a range) over all joints.
+fn worst(excess: impl Iterator<Item = f32>) -> f32 {
+    excess.fold(0.0, f32::max)
+}
+
+/// The 11 violations, in [`CONSTRAINT_NAMES`] order. `weight` is m·g, N.
+pub fn violations(
+    s: &ConstraintInputs,
+    limits: &JointLimits,
+    cfg: &ConstraintConfig,
+    weight: f32,
+) -> [f32; NUM_CONSTRAINTS] {
+    let joint_position = worst(
+        s.q.iter()
+            .zip(&limits.soft_range)
+            .map(|(q, [lo, hi])| (lo - q).max(q - hi)),
+    );
+    let joint_velocity = worst(s.qd.iter().zip(&limits.velocity).map(|(v, l)| v.abs() - l));
+    let joint_torque = worst(s.tau.iter().zip(&limits.torque).map(|(t, l)| t.abs() - l));
+    let [vx, vy, vz] = s.base_linvel;
+    let speed = (vx * vx + vy * vy + vz * vz).sqrt();
+    let tilt = s.roll_pitch[0].abs().max(s.roll_pitch[1].abs());
+    let mean = s.foot_forces.iter().sum::<f32>() / NUM_FEET as f32;
+    let var = s
+        .foot_forces
+        .iter()
+        .map(|f| (f - mean) * (f - mean))
+        .sum::<f32>()
+        / NUM_FEET as f32;
+    [
+        joint_position,
+        joint_velocity,
+        joint_torque,
+        (speed - cfg.max_base_speed).max(0.0),
+        (tilt - cfg.max_base_tilt).max(0.0),
+        (var.sqrt() - cfg.max_foot_force_std * weight).max(0.0),
+        s.body_contact_force.max(0.0),
+        (s.tilt - cfg.fall_tilt).max(0.0),
+        (cfg.min_height - s.height).max(0.0),
+        (s.height - cfg.max_height).max(0.0),
+        (s.peak_foot_force - cfg.max_foot_force * weight).max(0.0),
+    ]
+}

@@ -1,0 +1,614 @@
+//! The lunar reach task (SPEC §4–5) on one world: actions → PD targets (with
+//! delay), observations, rewards, constraint violations, domain randomisation
+//! and episodes. [`crate::env::EnvPool`] runs many of these in parallel.
+
+pub mod command;
+pub mod constraint;
+pub mod reward;
+
+use std::ops::Range;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rapier3d::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::config::{WorldConfig, NUM_JOINTS, NUM_LEG_JOINTS};
+use crate::world::{World, SCAN_POINTS};
+use command::{rotation_angle, sample_target, CommandConfig};
+use constraint::{
+    violations, ConstraintConfig, ConstraintInputs, JointLimits, HARD, NUM_CONSTRAINTS,
+};
+use reward::{
+    action_rate_reward, joint_power, pose_reward, power_reward, task_reward, RewardConfig,
+    RewardTerms,
+};
+
+/// Number of actions: one position offset per joint.
+pub const ACTION_DIM: usize = NUM_JOINTS;
+
+/// Named slices of the observation vector, in order (all in the base frame).
+pub const OBS_LAYOUT: [(&str, Range<usize>); 10] = [
+    ("projected_gravity", 0..3),
+    ("base_linear_velocity", 3..6),
+    ("base_angular_velocity", 6..9),
+    ("joint_position_offset", 9..27),
+    ("joint_velocity", 27..45),
+    ("previous_action", 45..63),
+    ("foot_contact", 63..67),
+    ("height_scan", 67..254),
+    ("target_position", 254..257),
+    ("target_orientation_wxyz", 257..261),
+];
+
+/// Length of the observation vector.
+pub const OBS_DIM: usize = 261;
+
+/// Gaussian observation noise, standard deviation per group (units of the group).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NoiseConfig {
+    /// Switch for all noise.
+    pub enabled: bool,
+    /// Projected gravity (unit vector components).
+    pub gravity: f32,
+    /// Base linear velocity, m/s.
+    pub linear_velocity: f32,
+    /// Base angular velocity, rad/s.
+    pub angular_velocity: f32,
+    /// Joint positions, rad.
+    pub joint_position: f32,
+    /// Joint velocities, rad/s.
+    pub joint_velocity: f32,
+    /// Height scan, m.
+    pub height_scan: f32,
+}
+
+impl Default for NoiseConfig {
+    /// legged_gym's figures.
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            gravity: 0.05,
+            linear_velocity: 0.1,
+            angular_velocity: 0.2,
+            joint_position: 0.01,
+            joint_velocity: 1.5,
+            height_scan: 0.1,
+        }
+    }
+}
+
+/// Domain randomisation drawn at every reset.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RandomizationConfig {
+    /// Switch for all of it (noise has its own switch).
+    pub enabled: bool,
+    /// Quadruped (trunk and legs) mass scale is uniform in 1 ± this.
+    pub mass_fraction: f32,
+    /// Largest action delay, s (uniform in whole physics steps from 0).
+    pub max_action_delay: f32,
+    /// Foot friction coefficient range.
+    pub foot_friction: [f32; 2],
+    /// Spawn offset from the tile centre, uniform in ± this along x and y, m.
+    pub spawn_offset: f32,
+}
+
+impl Default for RandomizationConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            mass_fraction: 0.1,
+            max_action_delay: 0.04,
+            foot_friction: [0.3, 1.25],
+            spawn_offset: 1.0,
+        }
+    }
+}
+
+/// Everything that defines the task.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TaskConfig {
+    /// The physics world.
+    pub world: WorldConfig,
+    /// Physics steps per policy step (2: 100 Hz policy, the paper; 4: 50 Hz, the authors' code).
+    pub decimation: usize,
+    /// Episode length, s.
+    pub episode_length: f32,
+    /// Action scale σ of the legs: q* = σ·a + q_default, rad.
+    pub action_scale_legs: f32,
+    /// Action scale σ of the arm, rad.
+    pub action_scale_arm: f32,
+    /// Actions are clipped to ± this before scaling.
+    pub action_clip: f32,
+    /// Target sampling.
+    pub command: CommandConfig,
+    /// Reward terms.
+    pub reward: RewardConfig,
+    /// Constraint limits.
+    pub constraints: ConstraintConfig,
+    /// Observation noise.
+    pub noise: NoiseConfig,
+    /// Domain randomisation.
+    pub randomization: RandomizationConfig,
+}
+
+impl Default for TaskConfig {
+    fn default() -> Self {
+        Self {
+            world: WorldConfig::default(),
+            decimation: 2,
+            episode_length: 10.0,
+            action_scale_legs: 0.25,
+            action_scale_arm: 0.5,
+            action_clip: 10.0,
+            command: CommandConfig::default(),
+            reward: RewardConfig::default(),
+            constraints: ConstraintConfig::default(),
+            noise: NoiseConfig::default(),
+            randomization: RandomizationConfig::default(),
+        }
+    }
+}
+
+impl TaskConfig {
+    /// Parses a TOML document; unknown keys and bad values are errors naming the key.
+    pub fn from_toml(text: &str) -> Result<Self, String> {
+        let cfg: Self = toml::from_str(text).map_err(|e| format!("bad task config: {e}"))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Checks every field; the message names the offending setting.
+    pub fn validate(&self) -> Result<(), String> {
+        self.world.validate()?;
+        if self.decimation == 0 || self.decimation > 100 {
+            return Err("decimation must be in 1..=100".into());
+        }
+        if self.episode_length.is_nan() || self.episode_length <= 0.0 {
+            return Err("episode_length must be > 0 s".into());
+        }
+        if !(self.action_scale_legs >= 0.0
+            && self.action_scale_arm >= 0.0
+            && self.action_clip > 0.0)
+        {
+            return Err("action scales must be >= 0 and action_clip > 0".into());
+        }
+        let r = &self.randomization;
+        let valid = (0.0..1.0).contains(&r.mass_fraction)
+            && (0.0..=0.5).contains(&r.max_action_delay)
+            && 0.0 <= r.foot_friction[0]
+            && r.foot_friction[0] <= r.foot_friction[1]
+            && r.spawn_offset >= 0.0;
+        if !valid {
+            return Err(
+                "randomization: mass_fraction in [0, 1), max_action_delay in [0, 0.5] s, \
+                        foot_friction = [lo, hi] with 0 <= lo <= hi, spawn_offset >= 0"
+                    .into(),
+            );
+        }
+        self.command.validate()?;
+        self.reward.validate()?;
+        self.constraints.validate()
+    }
+
+    /// Policy steps per episode.
+    pub fn episode_steps(&self) -> usize {
+        (self.episode_length / (self.world.dt * self.decimation as f32)).round() as usize
+    }
+
+    /// Largest action delay in physics steps.
+    pub fn max_delay_steps(&self) -> usize {
+        (self.randomization.max_action_delay / self.world.dt).round() as usize
+    }
+}
+
+/// Statistics of one finished episode.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EpisodeInfo {
+    /// Policy steps taken.
+    pub length: usize,
+    /// Sum of each reward term, in [`reward::REWARD_TERMS`] order.
+    pub reward_sums: [f32; 5],
+    /// Steps with each constraint violated (c > 0).
+    pub violation_steps: [u32; NUM_CONSTRAINTS],
+    /// End-effector position error at the last step, m.
+    pub final_position_error: f32,
+    /// End-effector orientation error at the last step, rad.
+    pub final_orientation_error: f32,
+    /// Ended by a hard constraint.
+    pub terminated: bool,
+    /// Ended by the time limit.
+    pub truncated: bool,
+    /// Horizontal distance of the target from the spawn point, m.
+    pub target_distance: f32,
+}
+
+/// Facts shared by every environment of a pool.
+pub struct TaskShared {
+    /// The configuration.
+    pub config: TaskConfig,
+    /// Constraint joint limits.
+    pub limits: JointLimits,
+    /// Robot weight m·g, N.
+    pub weight: f32,
+    /// EE orientation in the base frame at the default pose.
+    pub ee_default: Rotation,
+    /// Indices (into `RobotModel::links`) of the quadruped's links (mass DR).
+    pub quadruped_links: Vec<usize>,
+}
+
+/// One environment: a world plus the task's state.
+pub struct Env {
+    world: World,
+    rng: ChaCha8Rng,
+    target: Pose,
+    spawn_xy: [f32; 2],
+    delay: usize,
+    /// Ring of the last PD targets, one per physics step (index = step mod len).
+    history: Vec<[f32; NUM_JOINTS]>,
+    physics_step: usize,
+    action: [f32; NUM_JOINTS],
+    previous_action: [f32; NUM_JOINTS],
+    step: usize,
+    episode: EpisodeInfo,
+    mass_scale: f32,
+    foot_friction: f32,
+}
+
+/// What one policy step of one environment returns (besides its observation).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepResult {
+    /// Step reward (≥ 0).
+    pub reward: f32,
+    /// The weighted terms of the reward.
+    pub terms: RewardTerms,
+    /// Raw constraint violations.
+    pub violations: [f32; NUM_CONSTRAINTS],
+    /// A hard constraint ended the episode.
+    pub terminated: bool,
+    /// The time limit ended the episode.
+    pub truncated: bool,
+}
+
+impl Env {
+    /// A new environment with its own RNG stream; call [`Env::reset`] before use.
+    pub fn new(world: World, shared: &TaskShared, seed: u64) -> Self {
+        let len = shared.config.max_delay_steps() + 1;
+        Self {
+            world,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            target: Pose::IDENTITY,
+            spawn_xy: [0.0; 2],
+            delay: 0,
+            history: vec![[0.0; NUM_JOINTS]; len],
+            physics_step: 0,
+            action: [0.0; NUM_JOINTS],
+            previous_action: [0.0; NUM_JOINTS],
+            step: 0,
+            episode: EpisodeInfo::default(),
+            mass_scale: 1.0,
+            foot_friction: shared.config.world.robot.foot_friction,
+        }
+    }
+
+    /// The physics world.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The physics world, for tests and tools that place the robot by hand.
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
+    }
+
+    /// The target EE pose in the world frame.
+    pub fn target(&self) -> Pose {
+        self.target
+    }
+
+    /// Sets the target (tests, scripted commands).
+    pub fn set_target(&mut self, target: Pose) {
+        self.target = target;
+    }
+
+    /// The action delay drawn at reset, in physics steps.
+    pub fn delay_steps(&self) -> usize {
+        self.delay
+    }
+
+    /// The quadruped mass scale drawn at reset.
+    pub fn mass_scale(&self) -> f32 {
+        self.mass_scale
+    }
+
+    /// The foot friction coefficient drawn at reset.
+    pub fn foot_friction(&self) -> f32 {
+        self.foot_friction
+    }
+
+    /// The statistics of the episode so far.
+    pub fn episode(&self) -> &EpisodeInfo {
+        &self.episode
+    }
+
+    /// New episode: a random tile and heading, domain randomisation, a new target.
+    pub fn reset(&mut self, shared: &TaskShared) {
+        let cfg = &shared.config;
+        let dr = &cfg.randomization;
+        let tiles = &self.world.ground().terrain().tiles;
+        let (cx, cy) = if tiles.is_empty() {
+            (0.0, 0.0)
+        } else {
+            let t = &tiles[self.rng.random_range(0..tiles.len())];
+            (t.center[0], t.center[1])
+        };
+        let offset = if dr.enabled { dr.spawn_offset } else { 0.0 };
+        let mut jitter = || {
+            if offset > 0.0 {
+                self.rng.random_range(-offset..offset)
+            } else {
+                0.0
+            }
+        };
+        let (x, y) = (cx + jitter(), cy + jitter());
+        let yaw = self
+            .rng
+            .random_range(-std::f32::consts::PI..std::f32::consts::PI);
+        let state = self.world.default_state(x, y, yaw);
+        self.world.reset(&state);
+        if dr.enabled {
+            self.mass_scale = 1.0 + self.rng.random_range(-1.0..=1.0) * dr.mass_fraction;
+            self.foot_friction = self
+                .rng
+                .random_range(dr.foot_friction[0]..=dr.foot_friction[1]);
+            self.delay = self.rng.random_range(0..self.history.len());
+        } else {
+            self.mass_scale = 1.0;
+            self.foot_friction = cfg.world.robot.foot_friction;
+            self.delay = 0;
+        }
+        self.world
+            .scale_link_masses(&shared.quadruped_links, self.mass_scale);
+        self.world.set_foot_friction(self.foot_friction);
+        self.spawn_xy = [x, y];
+        self.target = sample_target(
+            &mut self.rng,
+            &cfg.command,
+            self.world.ground(),
+            self.spawn_xy,
+            yaw,
+            shared.ee_default,
+        );
+        self.history.fill(state.q);
+        self.physics_step = 0;
+        self.action = [0.0; NUM_JOINTS];
+        self.previous_action = [0.0; NUM_JOINTS];
+        self.step = 0;
+        let t = self.target.translation;
+        self.episode = EpisodeInfo {
+            target_distance: ((t.x - x).powi(2) + (t.y - y).powi(2)).sqrt(),
+            ..EpisodeInfo::default()
+        };
+    }
+
+    /// One policy step: `action` (clipped, scaled, offset from the default
+    /// pose) becomes the PD target, delayed by the drawn number of physics
+    /// steps, for `decimation` physics steps. Does not reset; see
+    /// [`Env::step_autoreset`].
+    pub fn step(&mut self, action: &[f32], shared: &TaskShared) -> StepResult {
+        let cfg = &shared.config;
+        let robot = &cfg.world.robot;
+        self.previous_action = self.action;
+        for (j, a) in action.iter().enumerate().take(NUM_JOINTS) {
+            self.action[j] = a.clamp(-cfg.action_clip, cfg.action_clip);
+        }
+        let target: [f32; NUM_JOINTS] = std::array::from_fn(|j| {
+            let scale = if j < NUM_LEG_JOINTS {
+                cfg.action_scale_legs
+            } else {
+                cfg.action_scale_arm
+            };
+            robot.default_q[j] + scale * self.action[j]
+        });
+        let mut peak_foot_force: f32 = 0.0;
+        let mut body_contact_force: f32 = 0.0;
+        let len = self.history.len();
+        for _ in 0..cfg.decimation {
+            self.physics_step += 1;
+            self.history[self.physics_step % len] = target;
+            let applied = self.history[(self.physics_step + len - self.delay) % len];
+            self.world.set_targets(&applied);
+            self.world.step();
+            peak_foot_force = self
+                .world
+                .foot_forces()
+                .iter()
+                .fold(peak_foot_force, |m, f| m.max(*f));
+            body_contact_force =
+                body_contact_force.max(self.world.body_contact_forces().iter().sum());
+        }
+        self.step += 1;
+
+        let w = &self.world;
+        let pose = w.base_pose();
+        let (roll, pitch) = roll_pitch(pose.rotation);
+        let up = pose.rotation * Vector::Z;
+        let inputs = ConstraintInputs {
+            q: *w.q(),
+            qd: *w.qd(),
+            tau: *w.tau(),
+            base_linvel: w.base_linvel().to_array(),
+            roll_pitch: [roll, pitch],
+            tilt: up.z.clamp(-1.0, 1.0).acos(),
+            height: w.base_height(),
+            foot_forces: *w.foot_forces(),
+            peak_foot_force,
+            body_contact_force,
+        };
+        let violations = violations(&inputs, &shared.limits, &cfg.constraints, shared.weight);
+        let terms = self.reward_terms(shared);
+        let terminated = violations
+            .iter()
+            .zip(HARD)
+            .any(|(c, hard)| hard && *c > 0.0);
+        let truncated = !terminated && self.step >= cfg.episode_steps();
+
+        let e = &mut self.episode;
+        e.length = self.step;
+        for (sum, t) in e.reward_sums.iter_mut().zip(terms.as_array()) {
+            *sum += t;
+        }
+        for (n, c) in e.violation_steps.iter_mut().zip(&violations) {
+            *n += (*c > 0.0) as u32;
+        }
+        let (pos_err, rot_err) = self.ee_errors();
+        self.episode.final_position_error = pos_err;
+        self.episode.final_orientation_error = rot_err;
+        self.episode.terminated = terminated;
+        self.episode.truncated = truncated;
+        StepResult {
+            reward: terms.total(),
+            terms,
+            violations,
+            terminated,
+            truncated,
+        }
+    }
+
+    /// [`Env::step`], then a reset if the episode ended; returns the finished
+    /// episode's statistics in that case.
+    pub fn step_autoreset(
+        &mut self,
+        action: &[f32],
+        shared: &TaskShared,
+    ) -> (StepResult, Option<EpisodeInfo>) {
+        let result = self.step(action, shared);
+        if result.terminated || result.truncated {
+            let info = self.episode;
+            self.reset(shared);
+            (result, Some(info))
+        } else {
+            (result, None)
+        }
+    }
+
+    /// EE position error (m) and orientation error (rad) against the target.
+    pub fn ee_errors(&self) -> (f32, f32) {
+        let ee = self.world.ee_pose();
+        let d = ee.translation - self.target.translation;
+        (
+            d.length(),
+            rotation_angle(ee.rotation, self.target.rotation),
+        )
+    }
+
+    /// The weighted reward terms for the current state.
+    pub fn reward_terms(&self, shared: &TaskShared) -> RewardTerms {
+        let cfg = &shared.config.reward;
+        let w = &self.world;
+        let ee = w.ee_pose();
+        let e_pos2 = (ee.translation - self.target.translation).length_squared();
+        let e_rot = rotation_angle(ee.rotation, self.target.rotation);
+        let base = w.base_pose().translation;
+        let t = self.target.translation;
+        let d_base = ((base.x - t.x).powi(2) + (base.y - t.y).powi(2)).sqrt();
+        let r_pose = pose_reward(e_pos2, e_rot, cfg.sigma_pos, cfg.sigma_rot);
+        let (qd, tau) = (w.qd(), w.tau());
+        let legs = 0..NUM_LEG_JOINTS;
+        let arm = NUM_LEG_JOINTS..NUM_JOINTS;
+        RewardTerms {
+            pose: cfg.pose_weight * task_reward(r_pose, d_base, cfg),
+            power_legs: cfg.power_legs_weight
+                * power_reward(
+                    joint_power(&qd[legs.clone()], &tau[legs.clone()]),
+                    cfg.power_legs_scale,
+                ),
+            power_arm: cfg.power_arm_weight
+                * power_reward(
+                    joint_power(&qd[arm.clone()], &tau[arm.clone()]),
+                    cfg.power_arm_scale,
+                ),
+            action_rate_legs: cfg.action_rate_legs_weight
+                * action_rate_reward(
+                    &self.action[legs.clone()],
+                    &self.previous_action[legs],
+                    cfg.action_rate_scale,
+                ),
+            action_rate_arm: cfg.action_rate_arm_weight
+                * action_rate_reward(
+                    &self.action[arm.clone()],
+                    &self.previous_action[arm],
+                    cfg.action_rate_scale,
+                ),
+        }
+    }
+
+    /// Writes the observation (see [`OBS_LAYOUT`]) into `out`, with noise when enabled.
+    ///
+    /// # Panics
+    /// If `out.len() != OBS_DIM`.
+    pub fn observe(&mut self, shared: &TaskShared, out: &mut [f32]) {
+        assert_eq!(
+            out.len(),
+            OBS_DIM,
+            "observation buffer must hold {OBS_DIM} values"
+        );
+        let cfg = &shared.config;
+        let w = &self.world;
+        let pose = w.base_pose();
+        let inv = pose.rotation.inverse();
+        let put =
+            |out: &mut [f32], at: usize, v: Vector| out[at..at + 3].copy_from_slice(&v.to_array());
+        put(out, 0, inv * Vector::new(0.0, 0.0, -1.0));
+        put(out, 3, inv * w.base_linvel());
+        put(out, 6, inv * w.base_angvel());
+        for j in 0..NUM_JOINTS {
+            out[9 + j] = w.q()[j] - cfg.world.robot.default_q[j];
+            out[27 + j] = w.qd()[j];
+            out[45 + j] = self.action[j];
+        }
+        for (f, c) in w.foot_contacts().iter().enumerate() {
+            out[63 + f] = *c as u8 as f32;
+        }
+        let mut scan = [0.0; SCAN_POINTS];
+        w.height_scan(&mut scan);
+        for (o, h) in out[67..67 + SCAN_POINTS].iter_mut().zip(scan) {
+            *o = (h - pose.translation.z).clamp(-1.0, 1.0);
+        }
+        put(out, 254, inv * (self.target.translation - pose.translation));
+        let mut q = inv * self.target.rotation;
+        if q.w < 0.0 {
+            q = -q;
+        }
+        out[257..261].copy_from_slice(&[q.w, q.x, q.y, q.z]);
+        let n = &cfg.noise;
+        if n.enabled {
+            let groups = [
+                (0..3, n.gravity),
+                (3..6, n.linear_velocity),
+                (6..9, n.angular_velocity),
+                (9..27, n.joint_position),
+                (27..45, n.joint_velocity),
+                (67..67 + SCAN_POINTS, n.height_scan),
+            ];
+            for (range, std) in groups {
+                if std > 0.0 {
+                    for o in &mut out[range] {
+                        let z: f32 = StandardNormal.sample(&mut self.rng);
+                        *o += std * z;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Roll and pitch (rad) of a rotation, ZYX convention.
+pub fn roll_pitch(r: Rotation) -> (f32, f32) {
+    let (_, pitch, roll) = r.to_euler(rapier3d::glamx::EulerRot::ZYX);
+    (roll, pitch)
+}

@@ -1,0 +1,195 @@
+//! Reward terms of the lunar reach task (SPEC §4). Each is a small pure
+//! function of SI quantities, non-negative, so that ending an episode early can
+//! never pay: a terminated episode simply stops collecting.
+
+use serde::{Deserialize, Serialize};
+
+/// Which form of the gated base term to use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GateForm {
+    /// r_pose · ((1 − g) + g · min(r_base, 1)): full pose reward once the base is
+    /// within r of the target, a pull towards it from farther away (the paper's
+    /// stated intent; continuous in d_base).
+    IntentPreserving,
+    /// r_pose · g · r_base, as printed in the paper: it vanishes once the base is
+    /// inside r, against the paper's own stated intent. Kept for comparison.
+    Printed,
+}
+
+/// Weights and kernel widths of every reward term.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RewardConfig {
+    /// Weight of the gated pose term.
+    pub pose_weight: f32,
+    /// σ_pos of r_pos = exp(−e_pos/σ_pos), with e_pos the squared position error, m².
+    pub sigma_pos: f32,
+    /// σ_rot of r_rot = exp(−e_rot/σ_rot), with e_rot the rotation error angle, rad.
+    pub sigma_rot: f32,
+    /// Form of the base gate.
+    pub gate: GateForm,
+    /// Radius r within which the base counts as close enough to the target, m.
+    pub base_radius: f32,
+    /// Steepness k of the gate sigmoid g = σ(k (d_base − r)), 1/m.
+    pub gate_steepness: f32,
+    /// Length scale of r_base = exp(−(d_base − r)/scale), m.
+    pub base_scale: f32,
+    /// Weight of the leg power term.
+    pub power_legs_weight: f32,
+    /// μ_legs of exp(−P_legs/μ), W.
+    pub power_legs_scale: f32,
+    /// Weight of the arm power term.
+    pub power_arm_weight: f32,
+    /// μ_arm of exp(−P_arm/μ), W.
+    pub power_arm_scale: f32,
+    /// Weight of the leg action-rate term exp(−‖Δa_legs‖/scale).
+    pub action_rate_legs_weight: f32,
+    /// Weight of the arm action-rate term.
+    pub action_rate_arm_weight: f32,
+    /// Scale of the action-rate kernels (action units).
+    pub action_rate_scale: f32,
+}
+
+impl Default for RewardConfig {
+    /// The authors' figures (SPEC §4), with σ_pos at the middle of their schedule.
+    fn default() -> Self {
+        Self {
+            pose_weight: 5.0,
+            sigma_pos: 0.1,
+            sigma_rot: 0.5,
+            gate: GateForm::IntentPreserving,
+            base_radius: 0.6,
+            gate_steepness: 10.0,
+            base_scale: 0.5,
+            power_legs_weight: 0.5,
+            power_legs_scale: 450.0,
+            power_arm_weight: 0.2,
+            power_arm_scale: 20.0,
+            action_rate_legs_weight: 0.2,
+            action_rate_arm_weight: 0.25,
+            action_rate_scale: 0.25,
+        }
+    }
+}
+
+impl RewardConfig {
+    /// Kernel widths and scales must be positive, weights non-negative.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("sigma_pos", self.sigma_pos),
+            ("sigma_rot", self.sigma_rot),
+            ("base_scale", self.base_scale),
+            ("power_legs_scale", self.power_legs_scale),
+            ("power_arm_scale", self.power_arm_scale),
+            ("action_rate_scale", self.action_rate_scale),
+        ];
+        for (name, v) in positive {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(format!("reward.{name} must be > 0, got {v}"));
+            }
+        }
+        let weights = [
+            ("pose_weight", self.pose_weight),
+            ("power_legs_weight", self.power_legs_weight),
+            ("power_arm_weight", self.power_arm_weight),
+            ("action_rate_legs_weight", self.action_rate_legs_weight),
+            ("action_rate_arm_weight", self.action_rate_arm_weight),
+            ("base_radius", self.base_radius),
+            ("gate_steepness", self.gate_steepness),
+        ];
+        for (name, v) in weights {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(format!("reward.{name} must be >= 0, got {v}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// r_pos · r_rot: the product, so a smaller position error never buys back a
+/// worse orientation. `e_pos2` is the squared position error (m²), `e_rot` the
+/// rotation error angle (rad).
+pub fn pose_reward(e_pos2: f32, e_rot: f32, sigma_pos: f32, sigma_rot: f32) -> f32 {
+    (-e_pos2 / sigma_pos).exp() * (-e_rot / sigma_rot).exp()
+}
+
+/// The base gate g = σ(k (d_base − r)): 0 when the base is well inside r of the
+/// target, 1 well outside.
+pub fn base_gate(d_base: f32, radius: f32, steepness: f32) -> f32 {
+    1.0 / (1.0 + (-steepness * (d_base - radius)).exp())
+}
+
+/// The gated pose term (before its weight): `r_pose` combined with the base
+/// distance `d_base` (m, horizontal) as `cfg.gate` says.
+pub fn task_reward(r_pose: f32, d_base: f32, cfg: &RewardConfig) -> f32 {
+    let g = base_gate(d_base, cfg.base_radius, cfg.gate_steepness);
+    let r_base = (-(d_base - cfg.base_radius) / cfg.base_scale).exp();
+    match cfg.gate {
+        GateForm::IntentPreserving => r_pose * ((1.0 - g) + g * r_base.min(1.0)),
+        GateForm::Printed => r_pose * g * r_base,
+    }
+}
+
+/// Mechanical power Σ|q̇ᵢ·τᵢ| over a group of joints, W.
+pub fn joint_power(qd: &[f32], tau: &[f32]) -> f32 {
+    qd.iter().zip(tau).map(|(v, t)| (v * t).abs()).sum()
+}
+
+/// exp(−P/μ): 1 at zero power, falling with the power spent.
+pub fn power_reward(power: f32, scale: f32) -> f32 {
+    (-power / scale).exp()
+}
+
+/// exp(−‖Δa‖/scale) over a group of actions.
+pub fn action_rate_reward(action: &[f32], previous: &[f32], scale: f32) -> f32 {
+    let norm = action
+        .iter()
+        .zip(previous)
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum::<f32>()
+        .sqrt();
+    (-norm / scale).exp()
+}
+
+/// Names of the reward terms, in the order of [`RewardTerms::as_array`].
+pub const REWARD_TERMS: [&str; 5] = [
+    "pose",
+    "power_legs",
+    "power_arm",
+    "action_rate_legs",
+    "action_rate_arm",
+];
+
+/// One step's weighted reward terms; their sum is the step reward.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RewardTerms {
+    /// Weighted gated pose term.
+    pub pose: f32,
+    /// Weighted leg power term.
+    pub power_legs: f32,
+    /// Weighted arm power term.
+    pub power_arm: f32,
+    /// Weighted leg action-rate term.
+    pub action_rate_legs: f32,
+    /// Weighted arm action-rate term.
+    pub action_rate_arm: f32,
+}
+
+impl RewardTerms {
+    /// The terms in [`REWARD_TERMS`] order.
+    pub fn as_array(&self) -> [f32; 5] {
+        [
+            self.pose,
+            self.power_legs,
+            self.power_arm,
+            self.action_rate_legs,
+            self.action_rate_arm,
+        ]
+    }
+
+    /// The step reward.
+    pub fn total(&self) -> f32 {
+        self.as_array().iter().sum()
+    }
+}

@@ -1,0 +1,532 @@
+//! The lunar reach task against hand-computed truth: every reward term, every
+//! constraint, the command sampler's distribution, observation frames and
+//! noise, action delay, domain randomisation, auto-reset and parallel stepping.
+
+use lunar_sim::config::NUM_JOINTS;
+use lunar_sim::env::EnvPool;
+use lunar_sim::task::command::rotation_angle;
+use lunar_sim::task::constraint::{
+    violations, ConstraintConfig, ConstraintInputs, JointLimits, CONSTRAINT_NAMES, NUM_CONSTRAINTS,
+};
+use lunar_sim::task::reward::{
+    action_rate_reward, base_gate, joint_power, pose_reward, power_reward, task_reward, GateForm,
+    RewardConfig,
+};
+use lunar_sim::task::{TaskConfig, ACTION_DIM, OBS_DIM, OBS_LAYOUT};
+use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
+use rapier3d::prelude::*;
+
+fn close(a: f32, b: f32, tol: f32) -> bool {
+    (a - b).abs() <= tol
+}
+
+fn flat_task() -> TaskConfig {
+    let mut cfg = TaskConfig::default();
+    cfg.world.terrain = TerrainConfig::preset(TerrainPreset::Flat, 0);
+    cfg
+}
+
+#[test]
+fn pose_reward_is_the_product_of_its_kernels() {
+    // exp(-0.01/0.1) * exp(-0.2/0.5) = exp(-0.5)
+    assert!(close(
+        pose_reward(0.01, 0.2, 0.1, 0.5),
+        (-0.5f32).exp(),
+        1e-6
+    ));
+    assert_eq!(pose_reward(0.0, 0.0, 0.1, 0.5), 1.0);
+    // Product form: the reward never exceeds either kernel, so no position gain
+    // makes up for a worse orientation (or the other way round).
+    for e_pos2 in [0.0, 0.0025, 0.01, 0.04, 0.25] {
+        for e_rot in [0.0, 0.1, 0.5, 1.5, std::f32::consts::PI] {
+            let r = pose_reward(e_pos2, e_rot, 0.1, 0.5);
+            assert!(r <= (-e_rot / 0.5f32).exp() + 1e-7 && r <= (-e_pos2 / 0.1f32).exp() + 1e-7);
+        }
+    }
+    // Halving the position error (quartering e_pos2) with a 0.3 rad worse
+    // orientation still earns less than the better orientation did.
+    let better = pose_reward(0.01, 0.2, 0.1, 0.5);
+    let halved_but_worse = pose_reward(0.0025, 0.5, 0.1, 0.5);
+    assert!(halved_but_worse < better, "{halved_but_worse} vs {better}");
+}
+
+#[test]
+fn base_gate_limits_inside_and_outside_the_radius() {
+    let mut cfg = RewardConfig::default(); // r = 0.6 m, k = 10 /m, scale 0.5 m
+    assert!(close(base_gate(0.6, 0.6, 10.0), 0.5, 1e-6));
+    assert!(close(
+        base_gate(1.6, 0.6, 10.0),
+        1.0 / (1.0 + (-10.0f32).exp()),
+        1e-6
+    ));
+    assert!(base_gate(0.0, 0.6, 10.0) < 3e-3);
+    // Intent-preserving: the full pose reward inside r, exp(-(d - r)/0.5) far outside.
+    assert!(close(task_reward(0.8, 0.0, &cfg), 0.8, 2e-3));
+    assert!(close(
+        task_reward(0.8, 2.6, &cfg),
+        0.8 * (-4.0f32).exp(),
+        1e-4
+    ));
+    // At d = r: g = 1/2 and r_base = 1, so the reward is r_pose.
+    assert!(close(task_reward(0.8, 0.6, &cfg), 0.8, 1e-6));
+    // The printed form vanishes inside r: 0.8 * g(0) * exp(1.2).
+    cfg.gate = GateForm::Printed;
+    let expected = 0.8 * base_gate(0.0, 0.6, 10.0) * 1.2f32.exp();
+    assert!(close(task_reward(0.8, 0.0, &cfg), expected, 1e-6));
+    assert!(task_reward(0.8, 0.0, &cfg) < 0.01);
+    assert!(close(
+        task_reward(0.8, 2.6, &cfg),
+        0.8 * (-4.0f32).exp(),
+        1e-4
+    ));
+}
+
+#[test]
+fn power_and_action_rate_terms_by_hand() {
+    assert_eq!(
+        joint_power(&[1.0, -2.0, 0.5], &[3.0, 4.0, -2.0]),
+        3.0 + 8.0 + 1.0
+    );
+    assert!(close(power_reward(450.0, 450.0), (-1.0f32).exp(), 1e-7));
+    assert_eq!(power_reward(0.0, 20.0), 1.0);
+    assert!(close(
+        action_rate_reward(&[0.3, 0.4], &[0.0, 0.0], 0.25),
+        (-2.0f32).exp(),
+        1e-6
+    ));
+}
+
+fn limits() -> JointLimits {
+    let ranges = [[-1.0, 1.0]; NUM_JOINTS];
+    JointLimits::new(
+        &ranges,
+        &[10.0; NUM_JOINTS],
+        &[20.0; NUM_JOINTS],
+        &ConstraintConfig::default(),
+    )
+}
+
+fn nominal() -> ConstraintInputs {
+    ConstraintInputs {
+        height: 0.3,
+        foot_forces: [7.0; 4],
+        peak_foot_force: 7.0,
+        ..ConstraintInputs::default()
+    }
+}
+
+#[test]
+fn each_constraint_is_zero_when_satisfied_and_measures_its_excess() {
+    let cfg = ConstraintConfig::default();
+    let w = 28.0; // weight, N
+    assert_eq!(
+        violations(&nominal(), &limits(), &cfg, w),
+        [0.0; NUM_CONSTRAINTS]
+    );
+    let index = |name: &str| {
+        CONSTRAINT_NAMES
+            .iter()
+            .position(|n| *n == name)
+            .expect("name")
+    };
+    let mut cases: Vec<(&str, ConstraintInputs, f32)> = Vec::new();
+    let mut s = nominal();
+    s.q[4] = 1.05; // soft range is ±0.95
+    cases.push(("joint_position", s, 0.1));
+    let mut s = nominal();
+    s.qd[17] = -10.5;
+    cases.push(("joint_velocity", s, 0.5));
+    let mut s = nominal();
+    s.tau[0] = 17.0; // nominal 0.8 * 20
+    cases.push(("joint_torque", s, 1.0));
+    let mut s = nominal();
+    s.base_linvel = [0.3, 0.0, 0.4]; // 0.5 m/s
+    cases.push(("base_speed", s, 0.25));
+    let mut s = nominal();
+    s.roll_pitch = [0.1, -0.5];
+    cases.push(("base_tilt", s, 0.2));
+    let mut s = nominal();
+    s.foot_forces = [20.0, 0.0, 0.0, 0.0]; // std = sqrt(75)
+    cases.push(("foot_force_std", s, 75f32.sqrt() - 0.25 * w));
+    let mut s = nominal();
+    s.body_contact_force = 5.0;
+    cases.push(("body_contact", s, 5.0));
+    let mut s = nominal();
+    s.tilt = 2.0;
+    cases.push(("fall", s, 2.0 - std::f32::consts::FRAC_PI_2));
+    let mut s = nominal();
+    s.height = 0.05;
+    cases.push(("min_height", s, 0.07));
+    let mut s = nominal();
+    s.height = 0.7;
+    cases.push(("max_height", s, 0.1));
+    let mut s = nominal();
+    s.peak_foot_force = 100.0;
+    cases.push(("foot_impact", s, 100.0 - 3.0 * w));
+    assert_eq!(cases.len(), NUM_CONSTRAINTS);
+    for (name, s, expected) in cases {
+        let c = violations(&s, &limits(), &cfg, w);
+        for (k, v) in c.iter().enumerate() {
+            if k == index(name) {
+                assert!(
+                    close(*v, expected, 1e-5),
+                    "{name}: {v}, expected {expected}"
+                );
+            } else {
+                assert_eq!(*v, 0.0, "{name} also violated {}", CONSTRAINT_NAMES[k]);
+            }
+        }
+    }
+}
+
+fn pool(cfg: TaskConfig, n: usize) -> EnvPool {
+    EnvPool::new(cfg, n, 1).expect("pool builds")
+}
+
+fn zero_actions(n: usize) -> Vec<f32> {
+    vec![0.0; n * ACTION_DIM]
+}
+
+#[test]
+fn upside_down_trunk_down_and_hops_trigger_the_hard_constraints() {
+    let mut p = pool(flat_task(), 3);
+    let idx = |name: &str| {
+        CONSTRAINT_NAMES
+            .iter()
+            .position(|n| *n == name)
+            .expect("name")
+    };
+    // Env 0 upside down on the ground; env 1 trunk resting on the ground; env 2 flying up.
+    {
+        let envs = p.envs_mut();
+        let w = envs[0].world_mut();
+        let mut s = w.default_state(0.0, 0.0, 0.0);
+        s.base_rotation = Rotation::from_rotation_x(std::f32::consts::PI);
+        s.base_position.z = 0.12;
+        w.reset(&s);
+        let w = envs[1].world_mut();
+        let mut s = w.default_state(0.0, 0.0, 0.0);
+        s.base_position.z = 0.06; // trunk half-height 0.057
+        w.reset(&s);
+        let w = envs[2].world_mut();
+        let mut s = w.default_state(0.0, 0.0, 0.0);
+        s.base_position.z = 0.9;
+        s.base_linvel = Vector::new(0.0, 0.0, 1.0);
+        w.reset(&s);
+    }
+    p.step(&zero_actions(3)).expect("steps");
+    let v = p.violations();
+    let row = |e: usize, name: &str| v[e * NUM_CONSTRAINTS + idx(name)];
+    assert!(
+        row(0, "fall") > 0.0 && row(0, "body_contact") > 0.0,
+        "upside down: {:?}",
+        &v[..11]
+    );
+    assert!(
+        row(1, "body_contact") > 0.0,
+        "trunk on the ground: {:?}",
+        &v[11..22]
+    );
+    assert!(row(2, "max_height") > 0.0, "hop: {:?}", &v[22..33]);
+    assert!(p.terminated().iter().all(|t| *t));
+    assert!(p
+        .finished()
+        .iter()
+        .all(|f| f.is_some_and(|i| i.terminated && i.length == 1)));
+}
+
+#[test]
+fn command_sampler_covers_the_cylinder_band_and_angles() {
+    let mut p = pool(flat_task(), 1);
+    let shared_ee = p.shared().ee_default;
+    let cfg = p.shared().config.command.clone();
+    let n = 10_000;
+    let (mut sum_r2, mut max_r, mut lo, mut hi, mut max_angle): (f64, f32, f32, f32, f32) =
+        (0.0, 0.0, f32::MAX, f32::MIN, 0.0);
+    let mut roll_extreme: f32 = 0.0;
+    for _ in 0..n {
+        p.reset_env(0);
+        let env = &p.envs()[0];
+        let base = env.world().base_pose();
+        let t = env.target();
+        let d = t.translation - base.translation;
+        let r = (d.x * d.x + d.y * d.y).sqrt();
+        sum_r2 += (r * r) as f64;
+        max_r = max_r.max(r);
+        let h = t.translation.z
+            - env
+                .world()
+                .ground()
+                .height_at(t.translation.x, t.translation.y);
+        lo = lo.min(h);
+        hi = hi.max(h);
+        // The offset from the default EE orientation at the spawn heading.
+        let yaw = lunar_sim::world::heading(base.rotation);
+        let default = Rotation::from_rotation_z(yaw) * shared_ee;
+        let offset = default.inverse() * t.rotation;
+        let (z, y, x) = offset.to_euler(rapier3d::glamx::EulerRot::ZYX);
+        max_angle = max_angle.max(x.abs()).max(y.abs()).max(z.abs());
+        roll_extreme = roll_extreme.max(x.abs());
+        assert!(rotation_angle(default, t.rotation) <= 3.0 * cfg.max_angle + 1e-4);
+    }
+    // Uniform over the disc: E[r^2] = R^2 / 2.
+    let mean_r2 = sum_r2 / n as f64;
+    assert!((mean_r2 - 0.72).abs() < 0.02, "E[r^2] = {mean_r2}");
+    assert!(max_r <= 1.2 + 1e-5 && max_r > 1.18, "max radius {max_r}");
+    assert!(
+        (0.1 - 1e-5..0.11).contains(&lo) && (0.79..=0.8 + 1e-5).contains(&hi),
+        "heights {lo}..{hi}"
+    );
+    assert!(
+        max_angle <= cfg.max_angle + 1e-4 && roll_extreme > 0.95 * cfg.max_angle,
+        "{max_angle}"
+    );
+}
+
+#[test]
+fn observation_layout_frames_and_noise() {
+    let end = OBS_LAYOUT.iter().fold(0, |at, (_, r)| {
+        assert_eq!(r.start, at, "slices are contiguous");
+        r.end
+    });
+    assert_eq!(end, OBS_DIM);
+    assert_eq!(OBS_DIM, 3 + 3 + 3 + 18 + 18 + 18 + 4 + 187 + 3 + 4);
+
+    // Frames: the same relative target, seen from a robot yawed by 1 rad.
+    let mut cfg = flat_task();
+    cfg.noise.enabled = false;
+    let mut p = pool(cfg.clone(), 2);
+    let rel = Vector::new(0.7, -0.3, 0.2);
+    for (k, yaw) in [0.0f32, 1.0].iter().enumerate() {
+        let env = &mut p.envs_mut()[k];
+        let w = env.world_mut();
+        let s = w.default_state(0.0, 0.0, *yaw);
+        w.reset(&s);
+        let base = w.base_pose();
+        let rot = Rotation::from_rotation_z(*yaw);
+        env.set_target(Pose::from_parts(
+            base.translation + rot * rel,
+            rot * Rotation::from_rotation_y(0.4),
+        ));
+    }
+    p.refresh_observations();
+    let o = p.observations();
+    let (a, b) = (&o[..OBS_DIM], &o[OBS_DIM..]);
+    for i in 254..261 {
+        assert!(
+            close(a[i], b[i], 1e-5),
+            "target obs {i}: {} vs {}",
+            a[i],
+            b[i]
+        );
+    }
+    assert!(close(a[254], 0.7, 1e-5) && close(a[255], -0.3, 1e-5) && close(a[256], 0.2, 1e-5));
+    assert!(
+        close(a[2], -1.0, 1e-5),
+        "projected gravity points down the base z axis"
+    );
+
+    // Noise: the difference between noisy and clean observations has the configured std.
+    let mut noisy_cfg = cfg.clone();
+    noisy_cfg.noise.enabled = true;
+    let clean = p.observations()[..OBS_DIM].to_vec();
+    let mut noisy_pool = pool(noisy_cfg.clone(), 1);
+    let state = p.envs()[0].world().robot_state();
+    let target = p.envs()[0].target();
+    let mut sums = vec![0.0f64; OBS_DIM];
+    let mut sq = vec![0.0f64; OBS_DIM];
+    let reps = 400;
+    for _ in 0..reps {
+        let env = &mut noisy_pool.envs_mut()[0];
+        env.world_mut().reset(&state);
+        env.set_target(target);
+        noisy_pool.refresh_observations();
+        for (i, v) in noisy_pool.observations().iter().enumerate() {
+            let d = (*v - clean[i]) as f64;
+            sums[i] += d;
+            sq[i] += d * d;
+        }
+    }
+    let n = &noisy_cfg.noise;
+    for (range, std) in [
+        (0..3, n.gravity),
+        (6..9, n.angular_velocity),
+        (9..27, n.joint_position),
+        (27..45, n.joint_velocity),
+        (67..254, n.height_scan),
+    ] {
+        let count = (range.len() * reps) as f64;
+        let mean: f64 = range.clone().map(|i| sums[i]).sum::<f64>() / count;
+        let var: f64 = range.clone().map(|i| sq[i]).sum::<f64>() / count - mean * mean;
+        let measured = var.sqrt() as f32;
+        assert!(
+            (measured - std).abs() < 0.1 * std,
+            "noise std {measured}, expected {std}"
+        );
+        assert!(mean.abs() < 0.2 * std as f64, "noise mean {mean}");
+    }
+    assert!(
+        sq[45..67].iter().all(|v| *v == 0.0),
+        "actions and contacts carry no noise"
+    );
+}
+
+#[test]
+fn delayed_targets_are_the_actions_of_d_steps_before() {
+    let cfg = flat_task();
+    assert_eq!(cfg.max_delay_steps(), 8, "40 ms at 5 ms");
+    // Use the pool's own stepping with one physics step per policy step to
+    // read the applied target after each step.
+    let mut cfg1 = cfg.clone();
+    cfg1.decimation = 1;
+    let mut p = pool(cfg1.clone(), 8);
+    let delays: Vec<usize> = p.envs().iter().map(|e| e.delay_steps()).collect();
+    let mut history: Vec<[f32; NUM_JOINTS]> = Vec::new();
+    for k in 0..20 {
+        let a = 0.01 * (k + 1) as f32;
+        let target: [f32; NUM_JOINTS] = std::array::from_fn(|j| {
+            let s = if j < 12 {
+                cfg1.action_scale_legs
+            } else {
+                cfg1.action_scale_arm
+            };
+            cfg1.world.robot.default_q[j] + s * a
+        });
+        history.push(target);
+        p.step(&vec![a; 8 * ACTION_DIM]).expect("steps");
+        for (e, env) in p.envs().iter().enumerate() {
+            let d = delays[e];
+            let expected = if k >= d {
+                history[k - d]
+            } else {
+                cfg1.world.robot.default_q
+            };
+            let got = env.world().targets();
+            for j in 0..NUM_JOINTS {
+                assert!(
+                    close(got[j], expected[j], 1e-6),
+                    "env {e} (delay {d}) step {k}"
+                );
+            }
+        }
+    }
+    assert!(delays.iter().all(|d| *d <= 8));
+    assert!(
+        delays.iter().any(|d| *d > 0),
+        "some env drew a delay: {delays:?}"
+    );
+}
+
+#[test]
+fn mass_and_friction_randomisation_is_applied_to_the_bodies() {
+    let mut p = pool(flat_task(), 6);
+    p.step(&zero_actions(6)).expect("steps"); // Rapier applies mass changes at the next step
+    let shared_links = p.shared().quadruped_links.clone();
+    let mut scales = Vec::new();
+    for env in p.envs() {
+        let s = env.mass_scale();
+        assert!((0.9..=1.1).contains(&s), "mass scale {s}");
+        scales.push(s);
+        let w = env.world();
+        let model = &w.template().model;
+        for (i, link) in model.links.iter().enumerate() {
+            let mass = w.physics().bodies[link.body].mass();
+            let expected = if shared_links.contains(&i) {
+                link.mass * s
+            } else {
+                link.mass
+            };
+            assert!(
+                close(mass, expected, 1e-4 * link.mass.max(1.0)),
+                "{}: {mass} vs {expected}",
+                link.name
+            );
+        }
+        let mu = env.foot_friction();
+        assert!((0.3..=1.25).contains(&mu));
+        for foot in model.feet {
+            assert_eq!(w.physics().colliders[foot].friction(), mu);
+        }
+    }
+    assert!(
+        scales.iter().any(|s| (s - 1.0).abs() > 0.01),
+        "scales were drawn: {scales:?}"
+    );
+    assert_eq!(shared_links.len(), 13, "trunk and 12 leg links");
+}
+
+#[test]
+fn auto_reset_restarts_only_the_finished_env_and_parallel_equals_serial() {
+    let cfg = flat_task();
+    let n = 4;
+    let mut a = pool(cfg.clone(), n);
+    let mut b = pool(cfg.clone(), n);
+    let target_before = a.envs()[0].target();
+    // Tip env 0 of pool `a` over.
+    {
+        let w = a.envs_mut()[0].world_mut();
+        let mut s = w.default_state(0.0, 0.0, 0.0);
+        s.base_rotation = Rotation::from_rotation_x(std::f32::consts::PI);
+        s.base_position.z = 0.12;
+        w.reset(&s);
+    }
+    let actions: Vec<f32> = (0..n * ACTION_DIM)
+        .map(|i| 0.1 * ((i % 7) as f32 - 3.0))
+        .collect();
+    a.step(&actions).expect("steps");
+    b.step(&actions).expect("steps");
+    assert!(a.terminated()[0] && a.finished()[0].is_some());
+    assert_ne!(a.envs()[0].target(), target_before, "a fresh command");
+    assert_eq!(a.envs()[0].episode().length, 0);
+    for e in 1..n {
+        assert_eq!(
+            a.observations()[e * OBS_DIM..(e + 1) * OBS_DIM],
+            b.observations()[e * OBS_DIM..(e + 1) * OBS_DIM],
+            "env {e} was disturbed"
+        );
+    }
+    // Parallel (2 threads) against serial (1 thread): identical buffers.
+    let run = |threads: usize| {
+        let tp = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("threads");
+        tp.install(|| {
+            let mut p = pool(cfg.clone(), 5);
+            let mut out = Vec::new();
+            for k in 0..30 {
+                let act: Vec<f32> = (0..5 * ACTION_DIM)
+                    .map(|i| ((i + k) % 5) as f32 * 0.1 - 0.2)
+                    .collect();
+                p.step(&act).expect("steps");
+                out.extend_from_slice(p.observations());
+                out.extend_from_slice(p.rewards());
+                out.extend_from_slice(p.violations());
+            }
+            out
+        })
+    };
+    assert!(run(1) == run(2), "parallel stepping differs from serial");
+}
+
+#[test]
+fn bad_actions_and_configs_are_rejected_with_a_message() {
+    let mut p = pool(flat_task(), 2);
+    let err = p.step(&[0.0; 5]).unwrap_err();
+    assert!(err.contains("2 x 18"), "{err}");
+    let mut acts = zero_actions(2);
+    acts[20] = f32::NAN;
+    let err = p.step(&acts).unwrap_err();
+    assert!(err.contains("env 1"), "{err}");
+    assert!(TaskConfig::from_toml("decimation = 0")
+        .unwrap_err()
+        .contains("decimation"));
+    assert!(TaskConfig::from_toml("[reward]\nsigma_pos = -1.0")
+        .unwrap_err()
+        .contains("sigma_pos"));
+    assert!(TaskConfig::from_toml("[constraints]\nmin_heigth = 0.1")
+        .unwrap_err()
+        .contains("min_heigth"));
+    let ok = TaskConfig::from_toml("decimation = 4\n[world]\ngravity = \"earth\"").expect("valid");
+    assert_eq!(ok.episode_steps(), 500, "10 s at 20 ms per policy step");
+}
