@@ -46,8 +46,10 @@ fn rss_bytes() -> u64 {
 
 fn main() {
     let args = Args::parse();
-    let mut cfg = TaskConfig::default();
-    cfg.decimation = args.decimation;
+    let cfg = TaskConfig {
+        decimation: args.decimation,
+        ..TaskConfig::default()
+    };
     if let Some(n) = args.memory_envs {
         let before = rss_bytes();
         let pool = EnvPool::new(cfg, n, 0).unwrap_or_else(|e| fail(&e));
