@@ -1,0 +1,191 @@
+//! Constraints as Terminations (Chane-Sane et al., 2024): each constraint's violation becomes a
+//! probability of terminating the episode, which PPO sees as a float `done` and as a reward
+//! scale `(1 − δ)`.
+
+use crate::env::ConstraintSpec;
+use serde::{Deserialize, Serialize};
+
+/// CaT settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct CatConfig {
+    /// Apply CaT to soft constraints. `false` gives plain PPO (soft violations only logged);
+    /// hard constraints always give δ = 1.
+    pub enabled: bool,
+    /// Polyak factor τ of the running batch-max violation: `c_max ← τ·c_max + (1−τ)·max_batch c`.
+    pub tau: f32,
+    /// Fraction of `max_iterations` after which soft p reaches `p_max` (the paper: 0.6).
+    pub curriculum_fraction: f32,
+}
+
+impl Default for CatConfig {
+    fn default() -> Self {
+        CatConfig {
+            enabled: true,
+            tau: 0.95,
+            curriculum_fraction: 0.6,
+        }
+    }
+}
+
+/// Curriculum value of a soft constraint's maximum probability at `iteration` of
+/// `max_iterations`: linear from `p_min` (iteration 0) to `p_max` (at `fraction` of training),
+/// constant after.
+pub fn curriculum_p(
+    spec: &ConstraintSpec,
+    iteration: usize,
+    max_iterations: usize,
+    fraction: f32,
+) -> f32 {
+    if spec.hard {
+        return 1.0;
+    }
+    let end = fraction as f64 * max_iterations as f64;
+    let s = if end <= 0.0 {
+        1.0
+    } else {
+        (iteration as f64 / end).min(1.0)
+    };
+    (spec.p_min as f64 + (spec.p_max as f64 - spec.p_min as f64) * s) as f32
+}
+
+/// Per-constraint statistics over one iteration's rollout.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub struct ConstraintStats {
+    /// Constraint name.
+    pub name: String,
+    /// Fraction of env steps with c > 0.
+    pub violation_rate: f64,
+    /// Mean termination probability p_i over env steps.
+    pub mean_p: f64,
+    /// Running max c_max at the end of the rollout.
+    pub running_max: f64,
+    /// Curriculum p_max in force during the rollout.
+    pub p_max_now: f64,
+}
+
+/// Turns raw violations into per-env termination probabilities δ and keeps the statistics.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConstraintManager {
+    specs: Vec<ConstraintSpec>,
+    cfg: CatConfig,
+    running_max: Vec<f32>,
+    initialized: bool,
+    p_now: Vec<f32>,
+    viol_count: Vec<u64>,
+    p_sum: Vec<f64>,
+    samples: u64,
+}
+
+impl ConstraintManager {
+    /// A manager for these constraints (curriculum at iteration 0).
+    pub fn new(specs: Vec<ConstraintSpec>, cfg: CatConfig) -> Self {
+        let k = specs.len();
+        let p_now = specs
+            .iter()
+            .map(|s| if s.hard { 1.0 } else { s.p_min })
+            .collect();
+        ConstraintManager {
+            specs,
+            cfg,
+            running_max: vec![0.0; k],
+            initialized: false,
+            p_now,
+            viol_count: vec![0; k],
+            p_sum: vec![0.0; k],
+            samples: 0,
+        }
+    }
+    /// The constraints.
+    pub fn specs(&self) -> &[ConstraintSpec] {
+        &self.specs
+    }
+    /// Running maxima c_max (all 0 before the first batch).
+    pub fn running_max(&self) -> &[f32] {
+        &self.running_max
+    }
+    /// Whether c_max has been seeded by a first batch.
+    pub fn is_initialized(&self) -> bool {
+        self.initialized
+    }
+    /// Restores c_max (checkpoint resume).
+    pub fn set_running_max(&mut self, v: &[f32], initialized: bool) {
+        self.running_max.copy_from_slice(v);
+        self.initialized = initialized;
+    }
+    /// Current curriculum maxima p_max,i(t).
+    pub fn p_now(&self) -> &[f32] {
+        &self.p_now
+    }
+    /// Sets the curriculum for `iteration` of `max_iterations` (call once per iteration).
+    pub fn set_progress(&mut self, iteration: usize, max_iterations: usize) {
+        for (p, s) in self.p_now.iter_mut().zip(&self.specs) {
+            *p = curriculum_p(s, iteration, max_iterations, self.cfg.curriculum_fraction);
+        }
+    }
+
+    /// For one batch (`violations` is `N×K`), updates c_max with the batch max, then writes
+    /// `δ_n = max_i p_i` into `delta` (`N`), where soft `p_i = p_max,i(t)·clip(c_i/c_max,i, 0, 1)`
+    /// and hard `p_i = 1` if `c_i > 0`.
+    ///
+    /// The first batch seeds `c_max` with its own maximum (no decay from 0); `c_max` is updated
+    /// before it is used, so a batch is always scaled by a maximum that includes it.
+    pub fn compute(&mut self, violations: &[f32], delta: &mut [f32]) {
+        let k = self.specs.len();
+        let n = delta.len();
+        if k == 0 {
+            delta.iter_mut().for_each(|d| *d = 0.0);
+            return;
+        }
+        assert_eq!(violations.len(), n * k, "violations must be N×K");
+        for i in 0..k {
+            let bmax = (0..n).map(|e| violations[e * k + i]).fold(0.0f32, f32::max);
+            self.running_max[i] = if self.initialized {
+                self.cfg.tau * self.running_max[i] + (1.0 - self.cfg.tau) * bmax
+            } else {
+                bmax
+            };
+        }
+        self.initialized = true;
+        for e in 0..n {
+            let row = &violations[e * k..(e + 1) * k];
+            let mut d = 0.0f32;
+            for i in 0..k {
+                let c = row[i];
+                let violated = c > 0.0;
+                let p = if !violated {
+                    0.0
+                } else if self.specs[i].hard {
+                    1.0
+                } else {
+                    self.p_now[i] * (c / self.running_max[i].max(f32::MIN_POSITIVE)).min(1.0)
+                };
+                self.viol_count[i] += violated as u64;
+                self.p_sum[i] += p as f64;
+                if self.specs[i].hard || self.cfg.enabled {
+                    d = d.max(p);
+                }
+            }
+            delta[e] = d;
+        }
+        self.samples += n as u64;
+    }
+
+    /// Statistics since the last call (violation rate, mean p, c_max, p_max), then resets them.
+    pub fn take_stats(&mut self) -> Vec<ConstraintStats> {
+        let s = self.samples.max(1) as f64;
+        let out = (0..self.specs.len())
+            .map(|i| ConstraintStats {
+                name: self.specs[i].name.clone(),
+                violation_rate: self.viol_count[i] as f64 / s,
+                mean_p: self.p_sum[i] / s,
+                running_max: self.running_max[i] as f64,
+                p_max_now: self.p_now[i] as f64,
+            })
+            .collect();
+        self.viol_count.iter_mut().for_each(|v| *v = 0);
+        self.p_sum.iter_mut().for_each(|v| *v = 0.0);
+        self.samples = 0;
+        out
+    }
+}

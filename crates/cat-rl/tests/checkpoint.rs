@@ -1,0 +1,193 @@
+//! Checkpoints: exact resume, policy round trip, clear errors, and the NaN guard.
+
+#![allow(clippy::needless_range_loop)]
+
+use cat_rl::toy::PointMass;
+use cat_rl::{IterationMetrics, Runner, RunnerError, Timing, TrainConfig};
+use policy::io::load_policy;
+use std::path::PathBuf;
+
+fn cfg(seed: u64) -> TrainConfig {
+    TrainConfig {
+        seed,
+        num_steps_per_env: 16,
+        max_iterations: 20,
+        actor_hidden: vec![32, 16],
+        critic_hidden: vec![32],
+        checkpoint_path: None,
+        ..TrainConfig::default()
+    }
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("catrl_{name}_{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn strip(mut m: IterationMetrics) -> IterationMetrics {
+    m.timing = Timing::default();
+    m
+}
+
+#[test]
+fn resume_reproduces_the_uninterrupted_run() {
+    let dir = tmpdir("resume");
+    let ck = dir.join("ck.safetensors");
+    let mut a = Runner::new(PointMass::new(16, true), cfg(3)).unwrap();
+    let full: Vec<_> = (0..6).map(|_| strip(a.step_iteration().unwrap())).collect();
+
+    let mut b = Runner::new(PointMass::new(16, true), cfg(3)).unwrap();
+    for m in &full[..3] {
+        assert_eq!(
+            &strip(b.step_iteration().unwrap()),
+            m,
+            "same seed, same run"
+        );
+    }
+    b.save_checkpoint(&ck).unwrap();
+    // A runner built from another seed, then restored: continues exactly like run `a`.
+    let mut c = Runner::new(PointMass::new(16, true), cfg(99)).unwrap();
+    c.load_checkpoint(&ck).unwrap();
+    assert_eq!(c.iteration(), 3);
+    for m in &full[3..] {
+        assert_eq!(&strip(c.step_iteration().unwrap()), m);
+    }
+    assert_eq!(a.ac.params, c.ac.params);
+
+    // The checkpoint is also a policy file: same weights and normaliser.
+    let (ac, norm) = load_policy(&ck).unwrap();
+    assert_eq!(ac.params, b.ac.params);
+    assert_eq!(norm, b.norm);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_checkpoints_give_clear_errors() {
+    let dir = tmpdir("bad");
+    let ck = dir.join("ck.safetensors");
+    let mut r = Runner::new(PointMass::new(16, true), cfg(4)).unwrap();
+    r.step_iteration().unwrap();
+    r.save_checkpoint(&ck).unwrap();
+
+    let e = r
+        .load_checkpoint(&dir.join("missing.safetensors"))
+        .unwrap_err();
+    assert!(
+        matches!(e, RunnerError::File(_)) && e.to_string().contains("missing.safetensors"),
+        "{e}"
+    );
+
+    let bytes = std::fs::read(&ck).unwrap();
+    let cut = dir.join("cut.safetensors");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let e = r.load_checkpoint(&cut).unwrap_err();
+    assert!(e.to_string().contains("corrupt"), "{e}");
+
+    let other_net = TrainConfig {
+        actor_hidden: vec![8],
+        ..cfg(4)
+    };
+    let mut r2 = Runner::new(PointMass::new(16, true), other_net).unwrap();
+    let e = r2.load_checkpoint(&ck).unwrap_err();
+    assert!(
+        matches!(e, RunnerError::Mismatch(_)) && e.to_string().contains("network config"),
+        "{e}"
+    );
+
+    let mut r3 = Runner::new(PointMass::new(8, true), cfg(4)).unwrap();
+    let e = r3.load_checkpoint(&ck).unwrap_err();
+    assert!(e.to_string().contains("16 envs"), "{e}");
+
+    let mut r4 = Runner::new(PointMass::new(16, false), cfg(4)).unwrap();
+    assert!(r4
+        .load_checkpoint(&ck)
+        .unwrap_err()
+        .to_string()
+        .contains("constraint"));
+
+    let pol = dir.join("policy.safetensors");
+    r.save_policy(&pol).unwrap();
+    assert!(r
+        .load_checkpoint(&pol)
+        .unwrap_err()
+        .to_string()
+        .contains("not a training checkpoint"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn nan_stops_cleanly_and_keeps_the_last_good_checkpoint() {
+    let dir = tmpdir("nan");
+    let ck = dir.join("ck.safetensors");
+    let mut env = PointMass::new(16, false);
+    env.nan_at_step = Some(3 * 16 + 5); // during iteration 3
+    let c = TrainConfig {
+        checkpoint_every: 1,
+        checkpoint_path: Some(ck.clone()),
+        ..cfg(5)
+    };
+    let mut r = Runner::new(env, c).unwrap();
+    let mut seen = 0;
+    let e = r
+        .train(10, |_| {
+            seen += 1;
+            true
+        })
+        .unwrap_err();
+    assert_eq!(seen, 3);
+    assert!(
+        matches!(e, RunnerError::NonFinite { iteration: 3, .. }),
+        "{e}"
+    );
+    assert!(e.to_string().contains("last checkpoint is kept"));
+    assert!(r.ac.params_finite(), "the bad update was not applied");
+    let mut fresh = Runner::new(PointMass::new(16, false), cfg(5)).unwrap();
+    fresh.load_checkpoint(&ck).unwrap();
+    assert_eq!(fresh.iteration(), 3);
+    assert!(fresh.ac.params_finite());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_config_is_rejected() {
+    let e = Runner::new(
+        PointMass::new(3, false),
+        TrainConfig {
+            num_steps_per_env: 5,
+            ..cfg(1)
+        },
+    )
+    .err()
+    .unwrap();
+    assert!(e.to_string().contains("minibatches"), "{e}");
+    let e = Runner::new(
+        PointMass::new(16, false),
+        TrainConfig {
+            init_std: 0.0,
+            ..cfg(1)
+        },
+    )
+    .err()
+    .unwrap();
+    assert!(matches!(e, RunnerError::Config(_)));
+}
+
+#[test]
+fn train_config_defaults_are_the_papers_and_fill_missing_fields() {
+    let c: TrainConfig =
+        serde_json::from_str(r#"{"seed": 7, "ppo": {"entropy_coef": 0.01}}"#).unwrap();
+    assert_eq!(c.seed, 7);
+    assert_eq!(c.ppo.entropy_coef, 0.01);
+    assert_eq!(c.ppo.clip_param, 0.2);
+    assert_eq!((c.ppo.num_learning_epochs, c.ppo.num_mini_batches), (5, 4));
+    assert_eq!(
+        (c.ppo.gamma, c.ppo.lam, c.ppo.desired_kl),
+        (0.99, 0.95, 0.01)
+    );
+    assert_eq!((c.num_steps_per_env, c.max_iterations), (24, 10_000));
+    assert_eq!(c.actor_hidden, vec![512, 256, 128]);
+    assert_eq!((c.cat.tau, c.cat.curriculum_fraction), (0.95, 0.6));
+    let back: TrainConfig = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+    assert_eq!(back, c);
+}

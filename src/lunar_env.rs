@@ -1,0 +1,125 @@
+//! [`LunarVecEnv`]: the lunar reach [`EnvPool`] behind `cat_rl::VecEnv`.
+
+use cat_rl::env::{ConstraintSpec, StepView, VecEnv};
+use lunar_sim::env::EnvPool;
+use lunar_sim::task::constraint::{CONSTRAINT_NAMES, HARD, P_RANGE};
+use lunar_sim::task::reward::REWARD_TERMS;
+use lunar_sim::task::{EpisodeInfo, TaskConfig, ACTION_DIM, OBS_DIM};
+
+/// The env pool as the trainer sees it.
+pub struct LunarVecEnv {
+    config: TaskConfig,
+    pool: EnvPool,
+    constraints: Vec<ConstraintSpec>,
+    /// Episodes finished since the last [`VecEnv::episode_info`] call.
+    finished: Vec<EpisodeInfo>,
+}
+
+impl LunarVecEnv {
+    /// `num_envs` environments of `config`, seeded with `seed` (re-seeded by `reset`).
+    pub fn new(config: TaskConfig, num_envs: usize, seed: u64) -> Result<Self, String> {
+        let pool = EnvPool::new(config.clone(), num_envs, seed)?;
+        let constraints = CONSTRAINT_NAMES
+            .iter()
+            .zip(HARD)
+            .zip(P_RANGE)
+            .map(|((name, hard), (lo, hi))| {
+                if hard {
+                    ConstraintSpec::hard(name)
+                } else {
+                    ConstraintSpec::soft(name, lo, hi)
+                }
+            })
+            .collect();
+        Ok(Self {
+            config,
+            pool,
+            constraints,
+            finished: Vec::with_capacity(num_envs),
+        })
+    }
+
+    /// The underlying pool.
+    pub fn pool(&self) -> &EnvPool {
+        &self.pool
+    }
+}
+
+impl VecEnv for LunarVecEnv {
+    fn num_envs(&self) -> usize {
+        self.pool.num_envs()
+    }
+
+    fn obs_dim(&self) -> usize {
+        OBS_DIM
+    }
+
+    fn action_dim(&self) -> usize {
+        ACTION_DIM
+    }
+
+    fn constraints(&self) -> &[ConstraintSpec] {
+        &self.constraints
+    }
+
+    fn reset(&mut self, seed: u64) {
+        let n = self.pool.num_envs();
+        self.pool = EnvPool::new(self.config.clone(), n, seed)
+            .expect("the config was validated at construction");
+        self.finished.clear();
+    }
+
+    fn observations(&self) -> &[f32] {
+        self.pool.observations()
+    }
+
+    fn step(&mut self, actions: &[f32]) -> StepView<'_> {
+        // The runner guards against non-finite actions; a shape error is a bug.
+        if let Err(e) = self.pool.step(actions) {
+            panic!("lunar env pool: {e}");
+        }
+        self.finished
+            .extend(self.pool.finished().iter().flatten().copied());
+        StepView {
+            obs: self.pool.observations(),
+            rewards: self.pool.rewards(),
+            violations: self.pool.violations(),
+            terminated: self.pool.terminated(),
+            truncated: self.pool.truncated(),
+        }
+    }
+
+    /// Means over the episodes finished since the last call: final EE errors,
+    /// reward-term sums, and how episodes ended.
+    fn episode_info(&mut self) -> Vec<(String, f64)> {
+        let n = self.finished.len();
+        if n == 0 {
+            return Vec::new();
+        }
+        let mean =
+            |f: &dyn Fn(&EpisodeInfo) -> f64| self.finished.iter().map(f).sum::<f64>() / n as f64;
+        let mut out = vec![
+            (
+                "final_position_error_m".to_string(),
+                mean(&|e| e.final_position_error as f64),
+            ),
+            (
+                "final_orientation_error_deg".to_string(),
+                mean(&|e| (e.final_orientation_error as f64).to_degrees()),
+            ),
+            (
+                "terminated_fraction".to_string(),
+                mean(&|e| e.terminated as u8 as f64),
+            ),
+            (
+                "episode_length_steps".to_string(),
+                mean(&|e| e.length as f64),
+            ),
+        ];
+        for (k, name) in REWARD_TERMS.iter().enumerate() {
+            out.push((format!("reward_{name}"), mean(&|e| e.reward_sums[k] as f64)));
+        }
+        self.finished.clear();
+        out
+    }
+}
