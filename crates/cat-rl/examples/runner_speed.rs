@@ -75,7 +75,7 @@ impl VecEnv for Synthetic {
                     0.0
                 };
             }
-            self.trunc[e] = (self.t + e as u64) % 500 == 0;
+            self.trunc[e] = (self.t + e as u64).is_multiple_of(500);
             for (j, o) in self.obs[e * D..(e + 1) * D].iter_mut().enumerate() {
                 *o = ((self.t as f32) * 0.01 + (j as f32) * 0.1 + e as f32).sin();
             }

@@ -209,7 +209,7 @@ impl<E: VecEnv> Runner<E> {
         }
         let b = n * cfg.num_steps_per_env;
         let nmb = cfg.ppo.num_mini_batches;
-        if nmb == 0 || b % nmb != 0 || b / nmb < 2 {
+        if nmb == 0 || !b.is_multiple_of(nmb) || b / nmb < 2 {
             return bad(format!(
                 "{b} transitions per iteration cannot be split into {nmb} equal minibatches"
             ));
@@ -450,7 +450,7 @@ impl<E: VecEnv> Runner<E> {
             let go_on = on_iteration(&m);
             if let Some(p) = self.cfg.checkpoint_path.clone() {
                 let every = self.cfg.checkpoint_every;
-                if every > 0 && self.iteration % every == 0 {
+                if every > 0 && self.iteration.is_multiple_of(every) {
                     self.save_checkpoint(&p)?;
                 }
             }

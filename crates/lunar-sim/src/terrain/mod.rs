@@ -750,7 +750,11 @@ pub fn generate_with_features(cfg: &TerrainConfig) -> Result<(Terrain, TerrainFe
             .iter()
             .map(|&(r0, r1, w)| {
                 let g = |r: usize| {
-                    let sign = if r % 2 == 0 { slope_sign } else { -slope_sign };
+                    let sign = if r.is_multiple_of(2) {
+                        slope_sign
+                    } else {
+                        -slope_sign
+                    };
                     sign * (cfg.slope_deg * cfg.row_difficulty(r)).to_radians().tan()
                 };
                 g(r0) + w * (g(r1) - g(r0))

@@ -1,0 +1,141 @@
+//! The `train` binary end to end on the `smoke` preset: files, resume, errors.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn train(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_train"))
+        .args(args)
+        .arg("--quiet")
+        .output()
+        .expect("the train binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("lunar_cat_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn csv_rows(dir: &Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("metrics.csv"))
+        .expect("metrics.csv")
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn smoke_training_writes_its_files_and_resumes() {
+    let dir = scratch("smoke");
+    let out = dir.to_str().expect("utf-8 path");
+    let first = train(&["--preset", "smoke", "--iterations", "2", "--out", out]);
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    for f in [
+        "checkpoint.safetensors",
+        "policy.safetensors",
+        "metrics.csv",
+        "metrics-0.mcap",
+        "run.toml",
+    ] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    let rows = csv_rows(&dir);
+    assert_eq!(rows.len(), 3, "header + 2 iterations");
+    assert!(rows[0].starts_with("iteration,total_env_steps"));
+    assert!(
+        rows[0].contains("violation_rate_foot_impact"),
+        "per-constraint rates are logged"
+    );
+
+    // A second run into the same folder must not overwrite it silently.
+    let again = train(&["--preset", "smoke", "--iterations", "2", "--out", out]);
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--resume"));
+
+    // Resume to 4 iterations: two more rows, a new MCAP segment.
+    let resumed = train(&[
+        "--preset",
+        "smoke",
+        "--iterations",
+        "4",
+        "--out",
+        out,
+        "--resume",
+    ]);
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    let rows = csv_rows(&dir);
+    assert_eq!(rows.len(), 5);
+    assert!(
+        rows[3].starts_with("2,") && rows[4].starts_with("3,"),
+        "{:?}",
+        &rows[3..]
+    );
+    assert!(dir.join("metrics-2.mcap").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_input_gives_a_clear_error() {
+    let dir = scratch("bad");
+    let out = dir.to_str().expect("utf-8 path");
+    let unknown = train(&["--preset", "moonwalk", "--out", out]);
+    assert_eq!(unknown.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("unknown preset 'moonwalk'"));
+
+    let missing = train(&["--preset", "smoke", "--out", out, "--resume"]);
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("no checkpoint"));
+
+    std::fs::create_dir_all(&dir).expect("dir");
+    let cfg = dir.join("bad.toml");
+    std::fs::write(&cfg, "[mine]\nnum_envs = 4\n[mine.task]\ndecimation = 0\n").expect("write");
+    let bad = train(&[
+        "--config",
+        cfg.to_str().expect("utf-8"),
+        "--preset",
+        "mine",
+        "--out",
+        out,
+    ]);
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("decimation"),
+        "{}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
+
+    // A checkpoint from another network does not load into this run.
+    let other = dir.join("other");
+    let o = other.to_str().expect("utf-8");
+    assert!(
+        train(&["--preset", "smoke", "--iterations", "1", "--out", o])
+            .status
+            .success()
+    );
+    std::fs::write(&cfg, "[wide]\nnum_envs = 16\n[wide.train]\nnum_steps_per_env = 16\nactor_hidden = [32]\ncritic_hidden = [32]\n[wide.task]\ndecimation = 4\n").expect("write");
+    let mismatched = train(&[
+        "--config",
+        cfg.to_str().expect("utf-8"),
+        "--preset",
+        "wide",
+        "--out",
+        o,
+        "--resume",
+        "--iterations",
+        "3",
+    ]);
+    assert!(!mismatched.status.success());
+    assert!(
+        String::from_utf8_lossy(&mismatched.stderr).contains("does not match"),
+        "{}",
+        String::from_utf8_lossy(&mismatched.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
