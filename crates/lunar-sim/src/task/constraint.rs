@@ -6,6 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::check_bounded_below;
 use crate::config::{NUM_FEET, NUM_JOINTS};
 
 /// Number of constraints.
@@ -103,11 +104,7 @@ impl ConstraintConfig {
             ("fall_tilt", self.fall_tilt),
             ("max_foot_force", self.max_foot_force),
         ];
-        for (name, v) in positive {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(format!("constraints.{name} must be > 0"));
-            }
-        }
+        check_bounded_below("constraints", &positive, 0.0, false)?;
         if !(0.0 <= self.min_height && self.min_height < self.max_height) {
             return Err("constraints: need 0 <= min_height < max_height".into());
         }

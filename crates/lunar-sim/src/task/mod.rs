@@ -607,6 +607,25 @@ impl Env {
     }
 }
 
+/// Checks that every named value is finite and above `floor` (or at least
+/// `floor` when `inclusive`); the error names the first that is not, as
+/// `section.name`.
+pub(crate) fn check_bounded_below(
+    section: &str,
+    values: &[(&str, f32)],
+    floor: f32,
+    inclusive: bool,
+) -> Result<(), String> {
+    for (name, v) in values {
+        let ok = v.is_finite() && if inclusive { *v >= floor } else { *v > floor };
+        if !ok {
+            let op = if inclusive { ">=" } else { ">" };
+            return Err(format!("{section}.{name} must be {op} {floor}, got {v}"));
+        }
+    }
+    Ok(())
+}
+
 /// Roll and pitch (rad) of a rotation, ZYX convention.
 pub fn roll_pitch(r: Rotation) -> (f32, f32) {
     let (_, pitch, roll) = r.to_euler(rapier3d::glamx::EulerRot::ZYX);

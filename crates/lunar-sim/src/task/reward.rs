@@ -4,6 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::check_bounded_below;
+
 /// Which form of the gated base term to use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -84,11 +86,7 @@ impl RewardConfig {
             ("power_arm_scale", self.power_arm_scale),
             ("action_rate_scale", self.action_rate_scale),
         ];
-        for (name, v) in positive {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(format!("reward.{name} must be > 0, got {v}"));
-            }
-        }
+        check_bounded_below("reward", &positive, 0.0, false)?;
         let weights = [
             ("pose_weight", self.pose_weight),
             ("power_legs_weight", self.power_legs_weight),
@@ -98,12 +96,7 @@ impl RewardConfig {
             ("base_radius", self.base_radius),
             ("gate_steepness", self.gate_steepness),
         ];
-        for (name, v) in weights {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(format!("reward.{name} must be >= 0, got {v}"));
-            }
-        }
-        Ok(())
+        check_bounded_below("reward", &weights, 0.0, true)
     }
 }
 
