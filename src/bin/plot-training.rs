@@ -1,0 +1,123 @@
+//! Learning curves of a training run from its `metrics.csv`: episode return,
+//! episode length, final EE position error and the hard-constraint violation
+//! rates, one panel each.
+//!
+//! `cargo run --release --bin plot-training -- --run runs/cpu-seed1 --out curves.png`
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+use clap::Parser;
+use plotters::prelude::*;
+
+#[derive(Parser)]
+#[command(about = "Plot a training run's metrics.csv to a PNG")]
+struct Args {
+    /// The run folder (holds metrics.csv).
+    #[arg(long)]
+    run: PathBuf,
+    /// Output PNG (default: <run>/curves.png).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn main() {
+    let args = Args::parse();
+    if let Err(e) = run(&args) {
+        eprintln!("error: {e}");
+        std::process::exit(2);
+    }
+}
+
+fn read_columns(path: &std::path::Path) -> Result<HashMap<String, Vec<f64>>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().ok_or("metrics.csv is empty")?.split(',').collect();
+    let mut cols: HashMap<String, Vec<f64>> = header.iter().map(|h| (h.to_string(), Vec::new())).collect();
+    for line in lines {
+        for (h, v) in header.iter().zip(line.split(',')) {
+            cols.get_mut(*h)
+                .expect("header column")
+                .push(v.parse().unwrap_or(f64::NAN));
+        }
+    }
+    Ok(cols)
+}
+
+fn run(args: &Args) -> Result<(), String> {
+    let cols = read_columns(&args.run.join("metrics.csv"))?;
+    let x = cols.get("iteration").ok_or("metrics.csv has no iteration column")?;
+    let panels: [(&str, Vec<&str>); 4] = [
+        ("mean episode return", vec!["mean_episode_return"]),
+        ("mean episode length (policy steps)", vec!["mean_episode_length"]),
+        ("final EE position error (m)", vec!["final_position_error_m"]),
+        (
+            "violation rate per step",
+            vec![
+                "violation_rate_body_contact",
+                "violation_rate_fall",
+                "violation_rate_min_height",
+                "violation_rate_max_height",
+                "violation_rate_foot_impact",
+                "violation_rate_joint_velocity",
+            ],
+        ),
+    ];
+    plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
+        .map_err(|_| "cannot register the plot font")?;
+    let out = args.out.clone().unwrap_or_else(|| args.run.join("curves.png"));
+    let tmp = out.with_extension("partial.png");
+    {
+        let root = BitMapBackend::new(&tmp, (1200, 800)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let areas = root.split_evenly((2, 2));
+        let x_max = x.iter().cloned().fold(1.0, f64::max);
+        for (area, (title, keys)) in areas.iter().zip(panels.iter()) {
+            let series: Vec<(&str, &Vec<f64>)> =
+                keys.iter().filter_map(|k| cols.get(*k).map(|v| (*k, v))).collect();
+            let finite = series.iter().flat_map(|(_, v)| v.iter()).filter(|v| v.is_finite());
+            let y_max = finite.clone().cloned().fold(f64::MIN, f64::max).max(1e-6) * 1.05;
+            let y_min = finite.cloned().fold(f64::MAX, f64::min).min(0.0);
+            let mut chart = ChartBuilder::on(area)
+                .caption(*title, ("sans-serif", 18))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(55)
+                .build_cartesian_2d(0.0..x_max, y_min..y_max)
+                .map_err(|e| e.to_string())?;
+            chart
+                .configure_mesh()
+                .x_desc("iteration")
+                .draw()
+                .map_err(|e| e.to_string())?;
+            for (k, (name, values)) in series.iter().enumerate() {
+                let color = Palette99::pick(k).to_rgba();
+                let label = name.trim_start_matches("violation_rate_").to_string();
+                chart
+                    .draw_series(LineSeries::new(
+                        x.iter()
+                            .zip(values.iter())
+                            .filter(|(_, v)| v.is_finite())
+                            .map(|(a, b)| (*a, *b)),
+                        color.stroke_width(2),
+                    ))
+                    .map_err(|e| e.to_string())?
+                    .label(label)
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], color.stroke_width(2)));
+            }
+            if series.len() > 1 {
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .label_font(("sans-serif", 12))
+                    .draw()
+                    .map_err(|e| e.to_string())?;
+            }
+        }
+        root.present().map_err(|e| e.to_string())?;
+    }
+    std::fs::rename(&tmp, &out).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+    println!("wrote {}", out.display());
+    Ok(())
+}
