@@ -30,10 +30,16 @@ fn main() {
 }
 
 fn read_columns(path: &std::path::Path) -> Result<HashMap<String, Vec<f64>>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().ok_or("metrics.csv is empty")?.split(',').collect();
-    let mut cols: HashMap<String, Vec<f64>> = header.iter().map(|h| (h.to_string(), Vec::new())).collect();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or("metrics.csv is empty")?
+        .split(',')
+        .collect();
+    let mut cols: HashMap<String, Vec<f64>> =
+        header.iter().map(|h| (h.to_string(), Vec::new())).collect();
     for line in lines {
         for (h, v) in header.iter().zip(line.split(',')) {
             cols.get_mut(*h)
@@ -46,11 +52,19 @@ fn read_columns(path: &std::path::Path) -> Result<HashMap<String, Vec<f64>>, Str
 
 fn run(args: &Args) -> Result<(), String> {
     let cols = read_columns(&args.run.join("metrics.csv"))?;
-    let x = cols.get("iteration").ok_or("metrics.csv has no iteration column")?;
+    let x = cols
+        .get("iteration")
+        .ok_or("metrics.csv has no iteration column")?;
     let panels: [(&str, Vec<&str>); 4] = [
         ("mean episode return", vec!["mean_episode_return"]),
-        ("mean episode length (policy steps)", vec!["mean_episode_length"]),
-        ("final EE position error (m)", vec!["final_position_error_m"]),
+        (
+            "mean episode length (policy steps)",
+            vec!["mean_episode_length"],
+        ),
+        (
+            "final EE position error (m)",
+            vec!["final_position_error_m"],
+        ),
         (
             "violation rate per step",
             vec![
@@ -65,7 +79,10 @@ fn run(args: &Args) -> Result<(), String> {
     ];
     plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
         .map_err(|_| "cannot register the plot font")?;
-    let out = args.out.clone().unwrap_or_else(|| args.run.join("curves.png"));
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.run.join("curves.png"));
     let tmp = out.with_extension("partial.png");
     {
         let root = BitMapBackend::new(&tmp, (1200, 800)).into_drawing_area();
@@ -73,9 +90,14 @@ fn run(args: &Args) -> Result<(), String> {
         let areas = root.split_evenly((2, 2));
         let x_max = x.iter().cloned().fold(1.0, f64::max);
         for (area, (title, keys)) in areas.iter().zip(panels.iter()) {
-            let series: Vec<(&str, &Vec<f64>)> =
-                keys.iter().filter_map(|k| cols.get(*k).map(|v| (*k, v))).collect();
-            let finite = series.iter().flat_map(|(_, v)| v.iter()).filter(|v| v.is_finite());
+            let series: Vec<(&str, &Vec<f64>)> = keys
+                .iter()
+                .filter_map(|k| cols.get(*k).map(|v| (*k, v)))
+                .collect();
+            let finite = series
+                .iter()
+                .flat_map(|(_, v)| v.iter())
+                .filter(|v| v.is_finite());
             let y_max = finite.clone().cloned().fold(f64::MIN, f64::max).max(1e-6) * 1.05;
             let y_min = finite.cloned().fold(f64::MAX, f64::min).min(0.0);
             let mut chart = ChartBuilder::on(area)
@@ -103,7 +125,9 @@ fn run(args: &Args) -> Result<(), String> {
                     ))
                     .map_err(|e| e.to_string())?
                     .label(label)
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], color.stroke_width(2)));
+                    .legend(move |(x, y)| {
+                        PathElement::new([(x, y), (x + 15, y)], color.stroke_width(2))
+                    });
             }
             if series.len() > 1 {
                 chart

@@ -27,8 +27,8 @@ pub struct Ground {
     terrain: Arc<Terrain>,
     shape: SharedShape,
     pose: Pose,
-    /// Extent of the grid along world x and y, m (the heightfield's scale).
-    extent: [f32; 2],
+    /// Parry's vertex coordinates along world x and y, relative to the centre, m.
+    vertices: Arc<[Vec<f64>; 2]>,
 }
 
 impl Ground {
@@ -58,11 +58,15 @@ impl Ground {
             0.0,
         );
         let pose = Pose::from_parts(centre, heightfield_rotation());
+        let vertices = Arc::new([
+            parry_vertices(g.nx, extent_x),
+            parry_vertices(g.ny, extent_y),
+        ]);
         Self {
             terrain: Arc::new(terrain),
             shape,
             pose,
-            extent: [extent_x, extent_y],
+            vertices,
         }
     }
 
@@ -102,8 +106,8 @@ impl Ground {
         let g = &self.terrain.grid;
         let centre = self.pose.translation;
         // Heightfield-local coordinates: rows along world x, columns along world y.
-        let (row, fx) = parry_cell(x - centre.x as f64, g.nx, self.extent[0]);
-        let (col, fy) = parry_cell(y - centre.y as f64, g.ny, self.extent[1]);
+        let (row, fx) = parry_cell(x - centre.x as f64, &self.vertices[0]);
+        let (col, fy) = parry_cell(y - centre.y as f64, &self.vertices[1]);
         let h = |i: usize, j: usize| g.heights[i * g.ny + j] as f64;
         let (h00, h10, h01, h11) = (
             h(row, col),
@@ -120,20 +124,29 @@ impl Ground {
     }
 }
 
-/// The cell index along one heightfield axis with `n` samples spanning `extent`
-/// m, and the fraction of the way across it, for a local coordinate `u` (m,
-/// relative to the centre); clamped to the grid.
-fn parry_cell(u: f64, n: usize, extent: f32) -> (usize, f64) {
+/// Parry's vertex coordinates along one axis with `n` samples spanning
+/// `extent` m, relative to the centre: `(-0.5 + j/(n-1))·extent`, in f32 as parry
+/// computes them.
+fn parry_vertices(n: usize, extent: f32) -> Vec<f64> {
     let unit = 1.0f32 / (n as f32 - 1.0);
-    let vertex = |j: usize| ((-0.5 + unit * j as f32) * extent) as f64;
-    let guess = ((u / extent as f64 + 0.5) * (n - 1) as f64).floor();
+    (0..n)
+        .map(|j| ((-0.5 + unit * j as f32) * extent) as f64)
+        .collect()
+}
+
+/// The cell index along one axis whose vertices are `v`, and the fraction of
+/// the way across it, for a coordinate `u` (m, relative to the centre);
+/// clamped to the grid.
+fn parry_cell(u: f64, v: &[f64]) -> (usize, f64) {
+    let n = v.len();
+    let cell = (v[n - 1] - v[0]) / (n - 1) as f64;
+    let guess = ((u - v[0]) / cell).floor();
     let mut j = (guess.max(0.0) as usize).min(n - 2);
-    while j > 0 && u < vertex(j) {
+    while j > 0 && u < v[j] {
         j -= 1;
     }
-    while j + 2 < n && u >= vertex(j + 1) {
+    while j + 2 < n && u >= v[j + 1] {
         j += 1;
     }
-    let (lo, hi) = (vertex(j), vertex(j + 1));
-    (j, ((u - lo) / (hi - lo)).clamp(0.0, 1.0))
+    (j, ((u - v[j]) / (v[j + 1] - v[j])).clamp(0.0, 1.0))
 }
