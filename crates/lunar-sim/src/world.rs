@@ -547,15 +547,6 @@ impl World {
             qd: self.qd,
         }
     }
-
-    /// Generalised velocity of the multibody (6 root DoFs, then joints in URDF order).
-    pub fn generalized_velocity(&self) -> Vec<f32> {
-        self.multibody()
-            .generalized_velocity()
-            .iter()
-            .copied()
-            .collect()
-    }
 }
 
 /// Heading (yaw about world z, rad) of a rotation.
