@@ -219,8 +219,7 @@ pub fn task_shared(config: TaskConfig, template: &Arc<WorldTemplate>) -> TaskSha
         config,
         limits,
         weight,
-        ee_default: Rotation::from_xyzw(ee_default.x, ee_default.y, ee_default.z, ee_default.w)
-            .normalize(),
+        ee_default: ee_default.normalize(),
         quadruped_links,
     }
 }

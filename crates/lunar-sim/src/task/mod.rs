@@ -450,7 +450,8 @@ impl Env {
             body_contact_force,
         };
         let violations = violations(&inputs, &shared.limits, &cfg.constraints, shared.weight);
-        let terms = self.reward_terms(shared);
+        let (pos_err, rot_err) = self.ee_errors();
+        let terms = self.reward_terms(shared, pos_err, rot_err);
         let terminated = violations
             .iter()
             .zip(HARD)
@@ -465,7 +466,6 @@ impl Env {
         for (n, c) in e.violation_steps.iter_mut().zip(&violations) {
             *n += (*c > 0.0) as u32;
         }
-        let (pos_err, rot_err) = self.ee_errors();
         self.episode.final_position_error = pos_err;
         self.episode.final_orientation_error = rot_err;
         self.episode.terminated = terminated;
@@ -506,13 +506,12 @@ impl Env {
         )
     }
 
-    /// The weighted reward terms for the current state.
-    pub fn reward_terms(&self, shared: &TaskShared) -> RewardTerms {
+    /// The weighted reward terms for the current state, given its EE position
+    /// error (m) and orientation error (rad) from [`Env::ee_errors`].
+    pub fn reward_terms(&self, shared: &TaskShared, pos_err: f32, e_rot: f32) -> RewardTerms {
         let cfg = &shared.config.reward;
         let w = &self.world;
-        let ee = w.ee_pose();
-        let e_pos2 = (ee.translation - self.target.translation).length_squared();
-        let e_rot = rotation_angle(ee.rotation, self.target.rotation);
+        let e_pos2 = pos_err * pos_err;
         let base = w.base_pose().translation;
         let t = self.target.translation;
         let d_base = ((base.x - t.x).powi(2) + (base.y - t.y).powi(2)).sqrt();
