@@ -11,6 +11,11 @@ source scripts/lib.sh
 ensure_rust
 ensure_venv py/requirements-test.txt
 
+# The Python package, built from py/ (release build of the Rust extension; pip always
+# rebuilds a local folder, so the tests see the current source). The README's install line.
+step "pip install ./py"
+.venv/bin/python -m pip install --quiet ./py
+
 # The Rust tests that compare against MuJoCo run this interpreter.
 export LUNAR_CAT_PYTHON="$PWD/.venv/bin/python"
 

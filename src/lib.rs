@@ -3,6 +3,11 @@
 //! benches). Neither side knows the other: this crate adapts the env pool to
 //! `cat_rl::VecEnv` and logs training metrics.
 
+pub mod eval;
 pub mod lunar_env;
 pub mod metrics;
+pub mod play;
+pub mod plots;
+pub mod policy_file;
 pub mod presets;
+pub mod training;

@@ -119,6 +119,9 @@ impl VecEnv for LunarVecEnv {
         for (k, name) in REWARD_TERMS.iter().enumerate() {
             out.push((format!("reward_{name}"), mean(&|e| e.reward_sums[k] as f64)));
         }
+        let (sigma_pos, sigma_rot) = self.pool.reward_sigmas();
+        out.push(("sigma_pos".into(), sigma_pos as f64));
+        out.push(("sigma_rot".into(), sigma_rot as f64));
         self.finished.clear();
         out
     }

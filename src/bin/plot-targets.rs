@@ -51,12 +51,7 @@ fn run(args: &Args) -> Result<(), String> {
         top.push((d.x, d.y));
         side.push(((d.x * d.x + d.y * d.y).sqrt(), t.z - ground));
     }
-    plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
-        .map_err(|_| "cannot register the plot font")?;
-    let tmp = args.out.with_extension("partial.png");
-    {
-        let root = BitMapBackend::new(&tmp, (1100, 520)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+    lunar_cat::plots::draw_png(&args.out, (1100, 520), |root| {
         let (left, right) = root.split_horizontally(520);
         let r = cfg.radius as f64;
         let mut chart = ChartBuilder::on(&left)
@@ -118,10 +113,8 @@ fn run(args: &Args) -> Result<(), String> {
                 .draw_series(LineSeries::new([(0.0, h), (r, h)], RED.stroke_width(2)))
                 .map_err(|e| e.to_string())?;
         }
-        root.present().map_err(|e| e.to_string())?;
-    }
-    std::fs::rename(&tmp, &args.out)
-        .map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
+        Ok(())
+    })?;
     println!("wrote {} ({} targets)", args.out.display(), args.samples);
     Ok(())
 }

@@ -77,16 +77,11 @@ fn run(args: &Args) -> Result<(), String> {
             ],
         ),
     ];
-    plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
-        .map_err(|_| "cannot register the plot font")?;
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| args.run.join("curves.png"));
-    let tmp = out.with_extension("partial.png");
-    {
-        let root = BitMapBackend::new(&tmp, (1200, 800)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+    lunar_cat::plots::draw_png(&out, (1200, 800), |root| {
         let areas = root.split_evenly((2, 2));
         let x_max = x.iter().cloned().fold(1.0, f64::max);
         for (area, (title, keys)) in areas.iter().zip(panels.iter()) {
@@ -139,9 +134,8 @@ fn run(args: &Args) -> Result<(), String> {
                     .map_err(|e| e.to_string())?;
             }
         }
-        root.present().map_err(|e| e.to_string())?;
-    }
-    std::fs::rename(&tmp, &out).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+        Ok(())
+    })?;
     println!("wrote {}", out.display());
     Ok(())
 }

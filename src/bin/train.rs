@@ -10,17 +10,17 @@
 //! Writes to `--out` (default `runs/<preset>-seed<seed>`): `checkpoint.safetensors`
 //! (exact resume; atomic, every `checkpoint_every` iterations and at the end),
 //! `policy.safetensors` (deployable), `metrics.csv`, `metrics-<first iteration>.mcap`
-//! (Foxglove) and `run.toml` (the resolved configuration).
+//! (Foxglove) and `run.toml` (the resolved configuration). The work is done by
+//! [`lunar_cat::training`]; this binary adds the command line and the progress bar.
 
-use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::path::PathBuf;
 
-use cat_rl::runner::{IterationMetrics, Runner};
+use cat_rl::runner::IterationMetrics;
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
-use lunar_cat::lunar_env::LunarVecEnv;
-use lunar_cat::metrics::{flatten, MetricsLog};
-use lunar_cat::presets::{parse_presets, preset, Preset};
+use lunar_cat::training::{
+    iteration_message, plan_message, run_training, TrainOptions, TrainPlan, TrainProgress,
+};
 
 #[derive(Parser)]
 #[command(about = "Train a CaT-PPO policy for the Go2 + WX250s lunar reach task")]
@@ -51,166 +51,62 @@ struct Args {
     quiet: bool,
 }
 
-fn main() {
-    let args = Args::parse();
-    if let Err(e) = run(&args) {
-        eprintln!("error: {e}");
-        std::process::exit(2);
-    }
+/// The terminal display: a progress bar with ETA, or one line per iteration.
+struct Display<'a> {
+    opts: &'a TrainOptions,
+    quiet: bool,
+    bar: ProgressBar,
 }
 
-fn load_preset(args: &Args) -> Result<Preset, String> {
-    let mut p = match &args.config {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-            let mut all = parse_presets(&text)?;
-            all.remove(&args.preset)
-                .ok_or_else(|| format!("{} has no preset '{}'", path.display(), args.preset))?
+impl TrainProgress for Display<'_> {
+    fn start(&mut self, plan: &TrainPlan) -> Result<(), String> {
+        println!("{}", plan_message(self.opts, plan));
+        if !self.quiet {
+            let bar = ProgressBar::new(plan.total_iterations as u64);
+            bar.set_style(
+                ProgressStyle::with_template("{bar:30} {pos}/{len} it  {msg}  [{elapsed} < {eta}]")
+                    .map_err(|e| e.to_string())?,
+            );
+            bar.set_position(plan.start_iteration as u64);
+            self.bar = bar;
         }
-        None => preset(&args.preset)?,
-    };
-    if let Some(n) = args.iterations {
-        p.train.max_iterations = n;
+        Ok(())
     }
-    if let Some(n) = args.envs {
-        p.num_envs = n;
-    }
-    if let Some(s) = args.seed {
-        p.train.seed = s;
-    }
-    p.task.validate()?;
-    Ok(p)
-}
 
-fn run(args: &Args) -> Result<(), String> {
-    let mut p = load_preset(args)?;
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("runs/{}-seed{}", args.preset, p.train.seed)));
-    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    let checkpoint = out.join("checkpoint.safetensors");
-    if !args.resume && checkpoint.exists() {
-        return Err(format!(
-            "{} already holds a run; pass --resume to continue it, or choose another --out",
-            out.display()
-        ));
-    }
-    if args.resume && !checkpoint.exists() {
-        return Err(format!(
-            "--resume: no checkpoint at {}",
-            checkpoint.display()
-        ));
-    }
-    p.train.checkpoint_path = Some(checkpoint.clone());
-    write_atomic(
-        &out.join("run.toml"),
-        &toml::to_string(&p).map_err(|e| e.to_string())?,
-    )?;
-
-    let env = LunarVecEnv::new(p.task.clone(), p.num_envs, p.train.seed)?;
-    let mut runner = Runner::new(env, p.train.clone()).map_err(|e| e.to_string())?;
-    if args.resume {
-        runner
-            .load_checkpoint(&checkpoint)
-            .map_err(|e| e.to_string())?;
-    }
-    let start_iteration = runner.iteration();
-    let total = p.train.max_iterations;
-    if start_iteration >= total {
-        return Err(format!(
-            "the run already has {start_iteration} of {total} iterations; raise --iterations"
-        ));
-    }
-    let mut log = MetricsLog::open(
-        &out.join("metrics.csv"),
-        &out.join(format!("metrics-{start_iteration}.mcap")),
-    )?;
-    println!(
-        "training '{}' on {} envs ({} steps each per iteration), iterations {}..{}, into {}",
-        args.preset,
-        p.num_envs,
-        p.train.num_steps_per_env,
-        start_iteration,
-        total,
-        out.display()
-    );
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        let bar = ProgressBar::new(total as u64);
-        bar.set_style(
-            ProgressStyle::with_template("{bar:30} {pos}/{len} it  {msg}  [{elapsed} < {eta}]")
-                .map_err(|e| e.to_string())?,
-        );
-        bar.set_position(start_iteration as u64);
-        bar
-    };
-    let started = Instant::now();
-    let mut last: Option<IterationMetrics> = None;
-    let mut log_error = None;
-    let result = runner.train(total - start_iteration, |m| {
-        let record = flatten(m);
-        if let Err(e) = log.write(&record) {
-            log_error = Some(e);
-            return false;
-        }
-        let info = |k: &str| m.env_info.iter().find(|(n, _)| n == k).map(|(_, v)| *v);
-        let msg = format!(
-            "{:.0} samples/s  reward {:.3}  EE err {}  std {:.2}",
-            m.timing.samples_per_s,
-            m.mean_reward,
-            info("final_position_error_m").map_or("-".into(), |v| format!("{:.3} m", v)),
-            m.action_std
-        );
-        if args.quiet {
+    fn iteration(&mut self, m: &IterationMetrics) -> bool {
+        let msg = iteration_message(m);
+        if self.quiet {
             println!("it {} {msg}", m.iteration);
         }
-        bar.set_message(msg);
-        bar.inc(1);
-        last = Some(m.clone());
+        self.bar.set_message(msg);
+        self.bar.inc(1);
         true
-    });
-    bar.finish();
-    log.finish()?;
-    if let Some(e) = log_error {
-        return Err(format!("metrics log: {e}"));
-    }
-    result.map_err(|e| e.to_string())?;
-    runner
-        .save_policy(&out.join("policy.safetensors"))
-        .map_err(|e| e.to_string())?;
-    summary(&out, last.as_ref(), started.elapsed().as_secs_f64());
-    Ok(())
-}
-
-fn summary(out: &Path, m: Option<&IterationMetrics>, secs: f64) {
-    println!("done in {:.1} min; files in {}", secs / 60.0, out.display());
-    if let Some(m) = m {
-        println!(
-            "  iteration {}: {} env steps, mean reward {:.3}, episode return {}, action std {:.3}",
-            m.iteration,
-            m.total_env_steps,
-            m.mean_reward,
-            m.mean_episode_return
-                .map_or("-".into(), |v| format!("{v:.1}")),
-            m.action_std
-        );
-        for (k, v) in &m.env_info {
-            println!("  {k}: {v:.4}");
-        }
-        for c in &m.constraints {
-            println!(
-                "  {:16} violation rate {:.4}  mean p {:.4}",
-                c.name, c.violation_rate, c.mean_p
-            );
-        }
     }
 }
 
-fn write_atomic(path: &Path, text: &str) -> Result<(), String> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| format!("cannot write {}: {e}", path.display()))
+fn main() {
+    let args = Args::parse();
+    let opts = TrainOptions {
+        preset: args.preset,
+        config: args.config,
+        iterations: args.iterations,
+        envs: args.envs,
+        seed: args.seed,
+        out: args.out,
+        resume: args.resume,
+    };
+    let mut display = Display {
+        opts: &opts,
+        quiet: args.quiet,
+        bar: ProgressBar::hidden(),
+    };
+    let result = run_training(&opts, &mut display);
+    display.bar.finish();
+    match result {
+        Ok(summary) => print!("{}", summary.report()),
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(2);
+        }
+    }
 }

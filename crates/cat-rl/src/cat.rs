@@ -16,6 +16,10 @@ pub struct CatConfig {
     pub tau: f32,
     /// Fraction of `max_iterations` after which soft p reaches `p_max` (the paper: 0.6).
     pub curriculum_fraction: f32,
+    /// The baseline of "constraints as penalties": with `enabled = false`, each step's reward
+    /// loses `penalty_weight · Σ_soft p_i·clip(c_i/c_max,i, 0, 1)`, the same normalised
+    /// violations CaT would turn into δ. 0 (the default) adds no penalty.
+    pub penalty_weight: f32,
 }
 
 impl Default for CatConfig {
@@ -24,6 +28,7 @@ impl Default for CatConfig {
             enabled: true,
             tau: 0.95,
             curriculum_fraction: 0.6,
+            penalty_weight: 0.0,
         }
     }
 }
@@ -75,6 +80,7 @@ pub struct ConstraintManager {
     viol_count: Vec<u64>,
     p_sum: Vec<f64>,
     samples: u64,
+    penalties: Vec<f32>,
 }
 
 impl ConstraintManager {
@@ -94,6 +100,7 @@ impl ConstraintManager {
             viol_count: vec![0; k],
             p_sum: vec![0.0; k],
             samples: 0,
+            penalties: Vec::new(),
         }
     }
     /// The constraints.
@@ -147,9 +154,11 @@ impl ConstraintManager {
             };
         }
         self.initialized = true;
+        self.penalties.resize(n, 0.0);
         for e in 0..n {
             let row = &violations[e * k..(e + 1) * k];
             let mut d = 0.0f32;
+            let mut penalty = 0.0f32;
             for i in 0..k {
                 let c = row[i];
                 let violated = c > 0.0;
@@ -164,11 +173,20 @@ impl ConstraintManager {
                 self.p_sum[i] += p as f64;
                 if self.specs[i].hard || self.cfg.enabled {
                     d = d.max(p);
+                } else {
+                    penalty += p;
                 }
             }
             delta[e] = d;
+            self.penalties[e] = self.cfg.penalty_weight * penalty;
         }
         self.samples += n as u64;
+    }
+
+    /// Per env, the penalty of the last [`ConstraintManager::compute`] call (0 unless CaT is
+    /// off and `penalty_weight > 0`), to subtract from the reward.
+    pub fn penalties(&self) -> &[f32] {
+        &self.penalties
     }
 
     /// Statistics since the last call (violation rate, mean p, c_max, p_max), then resets them.

@@ -14,6 +14,7 @@ use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -192,6 +193,7 @@ pub struct Runner<E: VecEnv> {
     delta: Vec<f32>,
     ep_return: Vec<f64>,
     ep_len: Vec<f64>,
+    file_metadata: BTreeMap<String, String>,
 }
 
 impl<E: VecEnv> Runner<E> {
@@ -265,6 +267,7 @@ impl<E: VecEnv> Runner<E> {
             delta: vec![0.0; n],
             ep_return: vec![0.0; n],
             ep_len: vec![0.0; n],
+            file_metadata: BTreeMap::new(),
             iteration: 0,
             total_env_steps: 0,
             env,
@@ -363,7 +366,7 @@ impl<E: VecEnv> Runner<E> {
                 let mut rc = if self.cfg.cat.enabled {
                     (r * (1.0 - dl)).max(0.0)
                 } else {
-                    r * (1.0 - dl)
+                    (r - self.cat.penalties()[e]) * (1.0 - dl)
                 };
                 let (term, trunc) = (view.terminated[e], view.truncated[e]);
                 if trunc && !term {
@@ -464,16 +467,29 @@ impl<E: VecEnv> Runner<E> {
         Ok(())
     }
 
+    /// Adds a metadata entry to every policy file and checkpoint this runner writes. The
+    /// trainer knows nothing of the task; its caller stores what a deployment needs (for the
+    /// lunar task: the task config) so that a policy file is self-contained.
+    pub fn set_file_metadata(&mut self, key: &str, value: String) {
+        self.file_metadata.insert(key.into(), value);
+    }
+
+    fn policy_file(&self) -> SafeTensors {
+        let mut st = policy_to_safetensors(&self.ac, &self.norm);
+        st.metadata.extend(self.file_metadata.clone());
+        st
+    }
+
     /// Saves the deployable policy file (weights + normaliser + config).
     pub fn save_policy(&self, path: &Path) -> Result<(), FileError> {
-        policy_to_safetensors(&self.ac, &self.norm).write_atomic(path)
+        self.policy_file().write_atomic(path)
     }
 
     /// Saves everything needed for exact resume: the policy file's contents plus Adam moments,
     /// learning rate, RNG state, CaT running maxima, iteration counter, per-env episode
     /// accumulators, the training config and, if the env supports it, the env state.
     pub fn save_checkpoint(&self, path: &Path) -> Result<(), FileError> {
-        let mut st = policy_to_safetensors(&self.ac, &self.norm);
+        let mut st = self.policy_file();
         let p = self.ac.num_params();
         st.insert(
             "optim.adam_m",

@@ -98,7 +98,36 @@ fn cat_disabled_keeps_only_hard_terminations() {
     let mut delta = [0.0f32; 2];
     m.compute(&[2.0, 0.0, 1.0, 0.5], &mut delta);
     close(&delta, &[0.0, 1.0]);
+    close(m.penalties(), &[0.0, 0.0]);
     assert!(m.take_stats()[0].mean_p > 0.0, "soft p still logged");
+}
+
+#[test]
+fn penalty_baseline_by_hand() {
+    let cfg = CatConfig {
+        enabled: false,
+        penalty_weight: 2.0,
+        ..CatConfig::default()
+    };
+    let mut m = ConstraintManager::new(specs(), cfg);
+    m.set_progress(0, 100);
+    let mut delta = [0.0f32; 2];
+    // c_max,a = 2: env 0 pays 2·0.1·(2/2), env 1 pays 2·0.1·(1/2); env 1's hard violation
+    // still terminates and adds no penalty.
+    m.compute(&[2.0, 0.0, 1.0, 0.5], &mut delta);
+    close(&delta, &[0.0, 1.0]);
+    close(m.penalties(), &[0.2, 0.1]);
+    // With CaT on, the weight is ignored: δ carries the constraint.
+    let mut on = ConstraintManager::new(
+        specs(),
+        CatConfig {
+            penalty_weight: 2.0,
+            ..CatConfig::default()
+        },
+    );
+    on.compute(&[2.0, 0.0, 1.0, 0.5], &mut delta);
+    close(&delta, &[0.1, 1.0]);
+    close(on.penalties(), &[0.0, 0.0]);
 }
 
 #[test]

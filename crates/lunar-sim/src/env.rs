@@ -13,6 +13,7 @@ use rayon::prelude::*;
 
 use crate::config::NUM_JOINTS;
 use crate::task::constraint::{JointLimits, NUM_CONSTRAINTS};
+use crate::task::reward::SigmaSchedule;
 use crate::task::{Env, EpisodeInfo, TaskConfig, TaskShared, ACTION_DIM, OBS_DIM};
 use crate::world::{World, WorldTemplate};
 
@@ -26,6 +27,9 @@ pub struct EnvPool {
     terminated: Vec<bool>,
     truncated: Vec<bool>,
     finished: Vec<Option<EpisodeInfo>>,
+    /// Moving average of the finished episodes' squared final position error (m²)
+    /// and final orientation error (rad), for the σ schedule.
+    error_average: Option<[f32; 2]>,
 }
 
 impl EnvPool {
@@ -56,6 +60,7 @@ impl EnvPool {
             terminated: vec![false; num_envs],
             truncated: vec![false; num_envs],
             finished: vec![None; num_envs],
+            error_average: None,
         };
         pool.reset();
         Ok(pool)
@@ -121,7 +126,53 @@ impl EnvPool {
                 *finished = info;
                 env.observe(shared, obs);
             });
+        self.update_sigma_schedule();
         Ok(())
+    }
+
+    /// Folds the episodes that just ended into the error average and tightens σ_pos
+    /// and σ_rot where the schedule says so. Every env sees the new σ from the next step.
+    fn update_sigma_schedule(&mut self) {
+        let schedule = &self.shared.config.reward.sigma_schedule;
+        if !schedule.enabled {
+            return;
+        }
+        let a = schedule.smoothing;
+        for info in self.finished.iter().flatten() {
+            let e = [
+                info.final_position_error * info.final_position_error,
+                info.final_orientation_error,
+            ];
+            self.error_average = Some(match self.error_average {
+                None => e,
+                Some(m) => [m[0] + a * (e[0] - m[0]), m[1] + a * (e[1] - m[1])],
+            });
+        }
+        let Some([pos2, rot]) = self.error_average else {
+            return;
+        };
+        let reward = &self.shared.config.reward;
+        let sigma_pos = SigmaSchedule::tighten(&schedule.pos, pos2, reward.sigma_pos);
+        let sigma_rot = SigmaSchedule::tighten(&schedule.rot, rot, reward.sigma_rot);
+        if (sigma_pos, sigma_rot) != (reward.sigma_pos, reward.sigma_rot) {
+            let shared = Arc::get_mut(&mut self.shared)
+                .expect("the pool is the only owner of its shared task facts");
+            shared.config.reward.sigma_pos = sigma_pos;
+            shared.config.reward.sigma_rot = sigma_rot;
+        }
+    }
+
+    /// The reward kernels' current widths (σ_pos m², σ_rot rad); they change only
+    /// with the σ schedule.
+    pub fn reward_sigmas(&self) -> (f32, f32) {
+        let r = &self.shared.config.reward;
+        (r.sigma_pos, r.sigma_rot)
+    }
+
+    /// The moving average of the finished episodes' squared final position error
+    /// (m²) and final orientation error (rad), once an episode has ended (σ schedule on).
+    pub fn error_average(&self) -> Option<[f32; 2]> {
+        self.error_average
     }
 
     /// Number of environments.

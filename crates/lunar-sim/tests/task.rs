@@ -10,7 +10,7 @@ use lunar_sim::task::constraint::{
 };
 use lunar_sim::task::reward::{
     action_rate_reward, base_gate, joint_power, pose_reward, power_reward, task_reward, GateForm,
-    RewardConfig,
+    RewardConfig, SigmaSchedule,
 };
 use lunar_sim::task::{TaskConfig, ACTION_DIM, OBS_DIM, OBS_LAYOUT};
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
@@ -161,8 +161,8 @@ fn each_constraint_is_zero_when_satisfied_and_measures_its_excess() {
     s.height = 0.7;
     cases.push(("max_height", s, 0.1));
     let mut s = nominal();
-    s.peak_foot_force = 100.0;
-    cases.push(("foot_impact", s, 100.0 - 3.0 * w));
+    s.peak_foot_force = 12.0 * w; // limit 10 m·g
+    cases.push(("foot_impact", s, 2.0 * w));
     assert_eq!(cases.len(), NUM_CONSTRAINTS);
     for (name, s, expected) in cases {
         let c = violations(&s, &limits(), &cfg, w);
@@ -529,4 +529,66 @@ fn bad_actions_and_configs_are_rejected_with_a_message() {
         .contains("min_heigth"));
     let ok = TaskConfig::from_toml("decimation = 4\n[world]\ngravity = \"earth\"").expect("valid");
     assert_eq!(ok.episode_steps(), 500, "10 s at 20 ms per policy step");
+}
+
+#[test]
+fn sigma_schedule_tightens_by_hand() {
+    let steps = [[1.0, 0.4], [0.5, 0.25], [0.2, 0.1]];
+    assert_eq!(SigmaSchedule::tighten(&steps, 2.0, 0.5), 0.5);
+    assert_eq!(SigmaSchedule::tighten(&steps, 0.7, 0.5), 0.4);
+    assert_eq!(SigmaSchedule::tighten(&steps, 0.3, 0.5), 0.25);
+    assert_eq!(SigmaSchedule::tighten(&steps, 0.1, 0.5), 0.1);
+    // Never loosens: a worse average keeps the current σ.
+    assert_eq!(SigmaSchedule::tighten(&steps, 2.0, 0.1), 0.1);
+}
+
+#[test]
+fn sigma_schedule_follows_the_finished_episodes() {
+    let mut cfg = flat_task();
+    cfg.episode_length = 0.1; // 10 policy steps
+    cfg.reward.sigma_pos = 0.5;
+    cfg.reward.sigma_rot = 0.5;
+    cfg.reward.sigma_schedule = SigmaSchedule {
+        enabled: true,
+        // Every realistic error is below 100 m² and 10 rad; none below 1e-6.
+        pos: vec![[100.0, 0.3], [1e-6, 0.01]],
+        rot: vec![[10.0, 0.2], [1e-6, 0.01]],
+        smoothing: 0.5,
+    };
+    let mut pool = EnvPool::new(cfg.clone(), 2, 5).unwrap();
+    let zeros = vec![0.0; 2 * ACTION_DIM];
+    for _ in 0..9 {
+        pool.step(&zeros).unwrap();
+        assert_eq!(pool.reward_sigmas(), (0.5, 0.5), "no episode has ended yet");
+    }
+    pool.step(&zeros).unwrap();
+    let ended: Vec<_> = pool.finished().iter().flatten().collect();
+    assert_eq!(ended.len(), 2);
+    assert_eq!(pool.reward_sigmas(), (0.3, 0.2));
+    // The average: the first episode's errors, then halfway to the second's.
+    let e = |i: usize| {
+        let f = ended[i];
+        [
+            f.final_position_error * f.final_position_error,
+            f.final_orientation_error,
+        ]
+    };
+    let (a, b) = (e(0), e(1));
+    let avg = pool.error_average().unwrap();
+    assert!((avg[0] - (a[0] + 0.5 * (b[0] - a[0]))).abs() < 1e-6);
+    assert!((avg[1] - (a[1] + 0.5 * (b[1] - a[1]))).abs() < 1e-6);
+    // The new σ is the one the rewards use: the pose term matches it by hand.
+    let env = &pool.envs()[0];
+    let (pos, rot) = env.ee_errors();
+    let terms = env.reward_terms(pool.shared(), pos, rot);
+    let disabled = EnvPool::new(cfg, 1, 5).unwrap();
+    let mut shared_cfg = disabled.shared().config.reward.clone();
+    shared_cfg.sigma_pos = 0.3;
+    shared_cfg.sigma_rot = 0.2;
+    let r_pose = pose_reward(pos * pos, rot, 0.3, 0.2);
+    let base = env.world().base_pose().translation;
+    let t = env.target().translation;
+    let d = ((base.x - t.x).powi(2) + (base.y - t.y).powi(2)).sqrt();
+    let expected = shared_cfg.pose_weight * task_reward(r_pose, d, &shared_cfg);
+    assert!((terms.pose - expected).abs() < 1e-6);
 }

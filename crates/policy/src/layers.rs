@@ -64,12 +64,14 @@ pub fn linear_act_forward<T: Real>(
 /// 16-lane vectors under AVX-512).
 #[inline(always)]
 pub fn dot_generic<T: Real>(a: &[T], b: &[T]) -> T {
+    // 32 independent accumulators, so that the compiler can keep two 16-wide vector
+    // registers busy without reassociating floating-point sums itself.
     let mut acc = [T::ZERO; 32];
     let ca = a.chunks_exact(32);
     let cb = b.chunks_exact(32);
     let (ra, rb) = (ca.remainder(), cb.remainder());
     for (x, y) in ca.zip(cb) {
-        for l in 0..8 {
+        for l in 0..32 {
             acc[l] += x[l] * y[l];
         }
     }
@@ -77,13 +79,16 @@ pub fn dot_generic<T: Real>(a: &[T], b: &[T]) -> T {
     for (x, y) in ra.iter().zip(rb) {
         s += *x * *y;
     }
-    let h = [
-        acc[0] + acc[4],
-        acc[1] + acc[5],
-        acc[2] + acc[6],
-        acc[3] + acc[7],
-    ];
-    s + (h[0] + h[2]) + (h[1] + h[3])
+    // Pairwise reduction of the accumulators: 32 → 16 → 8 → 4 → 2 → 1.
+    let mut width = 16;
+    while width > 0 {
+        for l in 0..width {
+            let upper = acc[l + width];
+            acc[l] += upper;
+        }
+        width /= 2;
+    }
+    s + acc[0]
 }
 
 /// Backward of [`linear_forward`]: accumulates `dW += dyᵀ·x` and `db += Σ_rows dy`, and, when
@@ -217,5 +222,51 @@ pub fn elu_backward<T: Real>(h: &[T], dy: &mut [T]) {
             .for_each(|(g, hh)| g.iter_mut().zip(hh).for_each(f));
     } else {
         dy.iter_mut().zip(h).for_each(f);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Deterministic pseudo-random values in [-1, 1).
+    fn values(n: usize, seed: u32) -> Vec<f32> {
+        let mut s = seed.wrapping_mul(2_654_435_761).max(1);
+        (0..n)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 17;
+                s ^= s << 5;
+                (s as f64 / u32::MAX as f64 * 2.0 - 1.0) as f32
+            })
+            .collect()
+    }
+
+    #[test]
+    fn dot_matches_a_plain_sum_at_every_length() {
+        for n in [0, 1, 7, 31, 32, 33, 64, 100, 261] {
+            let (a, b) = (values(n, 1), values(n, 2));
+            let exact: f64 = a.iter().zip(&b).map(|(x, y)| *x as f64 * *y as f64).sum();
+            assert!((dot_generic(&a, &b) as f64 - exact).abs() < 1e-5, "n = {n}");
+            assert!((f32::dot(&a, &b) as f64 - exact).abs() < 1e-5, "n = {n}");
+        }
+    }
+
+    /// The few-row inference path (dot products) and the batched path (gemm) agree.
+    #[test]
+    fn small_and_large_batches_give_the_same_rows() {
+        let (in_dim, out_dim) = (261, 40);
+        let w = values(in_dim * out_dim, 3);
+        let b = values(out_dim, 4);
+        let x = values(8 * in_dim, 5);
+        let mut big = vec![0.0; 8 * out_dim];
+        linear_act_forward(&x, 8, in_dim, out_dim, &w, &b, &mut big, true);
+        for rows in 1..=4 {
+            let mut small = vec![0.0; rows * out_dim];
+            linear_act_forward(&x, rows, in_dim, out_dim, &w, &b, &mut small, true);
+            for (s, g) in small.iter().zip(&big) {
+                assert!((s - g).abs() < 1e-5, "rows = {rows}: {s} vs {g}");
+            }
+        }
     }
 }

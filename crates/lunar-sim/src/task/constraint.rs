@@ -83,7 +83,7 @@ impl Default for ConstraintConfig {
             fall_tilt: std::f32::consts::FRAC_PI_2,
             min_height: 0.12,
             max_height: 0.6,
-            max_foot_force: 3.0,
+            max_foot_force: 10.0,
         }
     }
 }

@@ -225,6 +225,9 @@ pub struct EpisodeInfo {
     pub truncated: bool,
     /// Horizontal distance of the target from the spawn point, m.
     pub target_distance: f32,
+    /// Sum over the policy steps of the mechanical power Σ|q̇·τ| of the legs and of
+    /// the arm at the end of each step, W (divide by `length` for the mean power).
+    pub power_sums: [f32; 2],
 }
 
 /// Facts shared by every environment of a pool.
@@ -466,6 +469,9 @@ impl Env {
         for (n, c) in e.violation_steps.iter_mut().zip(&violations) {
             *n += (*c > 0.0) as u32;
         }
+        let (qd, tau) = (w.qd(), w.tau());
+        e.power_sums[0] += joint_power(&qd[..NUM_LEG_JOINTS], &tau[..NUM_LEG_JOINTS]);
+        e.power_sums[1] += joint_power(&qd[NUM_LEG_JOINTS..], &tau[NUM_LEG_JOINTS..]);
         self.episode.final_position_error = pos_err;
         self.episode.final_orientation_error = rot_err;
         self.episode.terminated = terminated;

@@ -51,6 +51,66 @@ pub struct RewardConfig {
     pub action_rate_arm_weight: f32,
     /// Scale of the action-rate kernels (action units).
     pub action_rate_scale: f32,
+    /// Stepwise tightening of σ_pos and σ_rot as the final errors fall.
+    pub sigma_schedule: SigmaSchedule,
+}
+
+/// The authors' σ schedule: a wide kernel first, so that a far target still pays,
+/// then sharper kernels as the policy gets close, so that precision pays.
+///
+/// The pool keeps an exponential moving average of the final errors of finished
+/// episodes; once the average falls below a step's threshold, that step's σ
+/// applies (σ only ever tightens). Disabled by default: a fixed σ keeps the
+/// reward a plain function of the state.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SigmaSchedule {
+    /// Switch.
+    pub enabled: bool,
+    /// Steps `[threshold on the mean squared final position error (m²), σ_pos (m²)]`.
+    pub pos: Vec<[f32; 2]>,
+    /// Steps `[threshold on the mean final orientation error (rad), σ_rot (rad)]`.
+    pub rot: Vec<[f32; 2]>,
+    /// Weight of each finished episode in the moving average.
+    pub smoothing: f32,
+}
+
+impl Default for SigmaSchedule {
+    /// The authors' ranges: σ_pos 0.5 → 0.025 as e² falls below 1.0 … 0.05, σ_rot
+    /// 0.5 → 0.05 as the angle falls below 1.57 … 0.1 rad (start from
+    /// `sigma_pos = 0.5`, `sigma_rot = 0.5`).
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            pos: vec![
+                [1.0, 0.4],
+                [0.5, 0.25],
+                [0.2, 0.1],
+                [0.1, 0.05],
+                [0.05, 0.025],
+            ],
+            rot: vec![
+                [1.57, 0.4],
+                [1.0, 0.3],
+                [0.5, 0.2],
+                [0.25, 0.1],
+                [0.1, 0.05],
+            ],
+            smoothing: 0.02,
+        }
+    }
+}
+
+impl SigmaSchedule {
+    /// The σ that applies at a mean error `mean` given the current σ: the
+    /// tightest step whose threshold the mean is below, never looser than `current`.
+    pub fn tighten(steps: &[[f32; 2]], mean: f32, current: f32) -> f32 {
+        steps
+            .iter()
+            .filter(|[threshold, _]| mean < *threshold)
+            .map(|[_, sigma]| *sigma)
+            .fold(current, f32::min)
+    }
 }
 
 impl Default for RewardConfig {
@@ -71,6 +131,7 @@ impl Default for RewardConfig {
             action_rate_legs_weight: 0.2,
             action_rate_arm_weight: 0.25,
             action_rate_scale: 0.25,
+            sigma_schedule: SigmaSchedule::default(),
         }
     }
 }
@@ -96,7 +157,20 @@ impl RewardConfig {
             ("base_radius", self.base_radius),
             ("gate_steepness", self.gate_steepness),
         ];
-        check_bounded_below("reward", &weights, 0.0, true)
+        check_bounded_below("reward", &weights, 0.0, true)?;
+        let s = &self.sigma_schedule;
+        let steps_ok = s
+            .pos
+            .iter()
+            .chain(&s.rot)
+            .all(|[t, sigma]| *t > 0.0 && *sigma > 0.0);
+        if !(steps_ok && s.smoothing > 0.0 && s.smoothing <= 1.0) {
+            return Err(
+                "reward.sigma_schedule: thresholds and sigmas must be > 0, smoothing in (0, 1]"
+                    .into(),
+            );
+        }
+        Ok(())
     }
 }
 

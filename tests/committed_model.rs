@@ -1,0 +1,94 @@
+//! The committed lunar policy (`models/lunar-cpu/`) loads, and a 64-episode
+//! evaluation of it reproduces its committed 4096-episode report within
+//! statistical tolerance. The full evaluation stays out of CI.
+
+use std::path::{Path, PathBuf};
+
+use lunar_cat::eval::{run_eval, EvalOptions};
+
+fn model_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("models/lunar-cpu")
+}
+
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0);
+    (m, var.sqrt())
+}
+
+#[test]
+fn committed_model_reproduces_its_report() {
+    let dir = model_dir();
+    let committed: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("eval/report.json")).expect("committed report.json"),
+    )
+    .expect("report.json is JSON");
+    let episodes = committed["episodes"].as_array().expect("episode records");
+    assert!(
+        episodes.len() >= 1024,
+        "the committed report is a full evaluation"
+    );
+    let column = |k: &str| -> Vec<f64> {
+        episodes
+            .iter()
+            .map(|e| e[k].as_f64().expect("number"))
+            .collect()
+    };
+    let opts = EvalOptions {
+        checkpoint: dir.join("policy.safetensors"),
+        num_envs: 64,
+        seed: committed["seed"].as_u64().expect("seed"),
+        terrain: None,
+        gravity: None,
+    };
+    let report = run_eval(&opts, &mut |_, _| {}).expect("the committed policy evaluates");
+    let ours = report.summary();
+    // Env i draws from stream seed + i, so these are the committed run's first 64
+    // episodes; the check is statistical, so that a different CPU's float rounding
+    // (a diverging rollout) still passes when the policy is the same.
+    for (key, got) in [
+        ("position_error_m", ours.position_error_m.mean),
+        ("orientation_error_deg", ours.orientation_error_deg.mean),
+    ] {
+        let (m, sd) = mean_sd(&column(key));
+        let tol = 4.0 * sd / 8.0 + 1e-3 * m.abs().max(1.0);
+        assert!(
+            (got - m).abs() <= tol,
+            "{key}: 64-episode mean {got:.4} against the committed {m:.4} ± {tol:.4}"
+        );
+    }
+    let committed_terminated = committed["summary"]["terminated_percent"].as_f64().unwrap() / 100.0;
+    let sd = (committed_terminated * (1.0 - committed_terminated) / 64.0).sqrt();
+    let got = ours.terminated_percent / 100.0;
+    assert!(
+        (got - committed_terminated).abs() <= 4.0 * sd + 1.0 / 64.0,
+        "terminated fraction {got:.3} against the committed {committed_terminated:.3}"
+    );
+    // Per constraint: the per-episode fraction of steps in violation.
+    let fractions = |records: &mut dyn Iterator<Item = (Vec<u64>, u64)>, k: usize| -> Vec<f64> {
+        records
+            .map(|(v, len)| v[k] as f64 / len.max(1) as f64)
+            .collect()
+    };
+    for k in 0..11 {
+        let mut theirs = episodes.iter().map(|e| {
+            let v = e["violation_steps"].as_array().unwrap();
+            (
+                v.iter().map(|x| x.as_u64().unwrap()).collect::<Vec<_>>(),
+                e["length"].as_u64().unwrap(),
+            )
+        });
+        let (m, sd) = mean_sd(&fractions(&mut theirs, k));
+        let mut mine = report
+            .episodes
+            .iter()
+            .map(|e| (e.violation_steps.map(u64::from).to_vec(), e.length as u64));
+        let (got, _) = mean_sd(&fractions(&mut mine, k));
+        let tol = 4.0 * sd / 8.0 + 1e-3;
+        assert!(
+            (got - m).abs() <= tol,
+            "constraint {k}: violated fraction {got:.5} against the committed {m:.5} ± {tol:.5}"
+        );
+    }
+}
