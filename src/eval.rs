@@ -212,6 +212,8 @@ pub fn run_eval(
     if let Some(g) = &opts.gravity {
         task.world.gravity = parse_gravity(g)?;
     }
+    // The protocol samples the full target range, whatever curriculum trained the policy.
+    task.command.range_curriculum.enabled = false;
     task.validate()?;
     let started = Instant::now();
     let mut pool = EnvPool::new(task.clone(), opts.num_envs, opts.seed)?;

@@ -122,6 +122,7 @@ impl VecEnv for LunarVecEnv {
         let (sigma_pos, sigma_rot) = self.pool.reward_sigmas();
         out.push(("sigma_pos".into(), sigma_pos as f64));
         out.push(("sigma_rot".into(), sigma_rot as f64));
+        out.push(("target_radius_m".into(), self.pool.target_radius() as f64));
         self.finished.clear();
         out
     }

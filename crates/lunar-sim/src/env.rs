@@ -30,12 +30,19 @@ pub struct EnvPool {
     /// Moving average of the finished episodes' squared final position error (m²)
     /// and final orientation error (rad), for the σ schedule.
     error_average: Option<[f32; 2]>,
+    /// The configured (final) target radius of the range curriculum, m.
+    full_radius: f32,
 }
 
 impl EnvPool {
     /// Builds the world template (robot, terrain) once and `num_envs` environments on it.
-    pub fn new(config: TaskConfig, num_envs: usize, seed: u64) -> Result<Self, String> {
+    pub fn new(mut config: TaskConfig, num_envs: usize, seed: u64) -> Result<Self, String> {
         config.validate()?;
+        let full_radius = config.command.radius;
+        let curriculum = &config.command.range_curriculum;
+        if curriculum.enabled {
+            config.command.radius = curriculum.start_radius.min(full_radius);
+        }
         if num_envs == 0 {
             return Err("num_envs must be at least 1".into());
         }
@@ -61,6 +68,7 @@ impl EnvPool {
             truncated: vec![false; num_envs],
             finished: vec![None; num_envs],
             error_average: None,
+            full_radius,
         };
         pool.reset();
         Ok(pool)
@@ -126,15 +134,20 @@ impl EnvPool {
                 *finished = info;
                 env.observe(shared, obs);
             });
-        self.update_sigma_schedule();
+        self.update_curricula();
         Ok(())
     }
 
-    /// Folds the episodes that just ended into the error average and tightens σ_pos
-    /// and σ_rot where the schedule says so. Every env sees the new σ from the next step.
-    fn update_sigma_schedule(&mut self) {
-        let schedule = &self.shared.config.reward.sigma_schedule;
-        if !schedule.enabled {
+    /// Folds the episodes that just ended into the error average, then widens the
+    /// target range or tightens σ_pos and σ_rot where the curricula say so. Every env
+    /// sees the change from its next reset (range) or step (σ).
+    ///
+    /// The σ schedule waits for the full range: a σ tightened on near targets would
+    /// leave far ones with almost no reward.
+    fn update_curricula(&mut self) {
+        let cfg = &self.shared.config;
+        let (schedule, range) = (&cfg.reward.sigma_schedule, &cfg.command.range_curriculum);
+        if !schedule.enabled && !range.enabled {
             return;
         }
         let a = schedule.smoothing;
@@ -151,6 +164,23 @@ impl EnvPool {
         let Some([pos2, rot]) = self.error_average else {
             return;
         };
+        let radius = cfg.command.radius;
+        if range.enabled && radius < self.full_radius {
+            if pos2 < range.advance_below * range.advance_below {
+                let wider = (radius + range.step).min(self.full_radius);
+                Arc::get_mut(&mut self.shared)
+                    .expect("the pool is the only owner of its shared task facts")
+                    .config
+                    .command
+                    .radius = wider;
+                // Measure the new range afresh.
+                self.error_average = None;
+            }
+            return;
+        }
+        if !schedule.enabled {
+            return;
+        }
         let reward = &self.shared.config.reward;
         let sigma_pos = SigmaSchedule::tighten(&schedule.pos, pos2, reward.sigma_pos);
         let sigma_rot = SigmaSchedule::tighten(&schedule.rot, rot, reward.sigma_rot);
@@ -169,8 +199,13 @@ impl EnvPool {
         (r.sigma_pos, r.sigma_rot)
     }
 
+    /// The current target radius, m (it grows with the range curriculum).
+    pub fn target_radius(&self) -> f32 {
+        self.shared.config.command.radius
+    }
+
     /// The moving average of the finished episodes' squared final position error
-    /// (m²) and final orientation error (rad), once an episode has ended (σ schedule on).
+    /// (m²) and final orientation error (rad), once an episode has ended (a curriculum on).
     pub fn error_average(&self) -> Option<[f32; 2]> {
         self.error_average
     }

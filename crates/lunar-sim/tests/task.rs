@@ -4,7 +4,7 @@
 
 use lunar_sim::config::NUM_JOINTS;
 use lunar_sim::env::EnvPool;
-use lunar_sim::task::command::rotation_angle;
+use lunar_sim::task::command::{rotation_angle, RangeCurriculum};
 use lunar_sim::task::constraint::{
     violations, ConstraintConfig, ConstraintInputs, JointLimits, CONSTRAINT_NAMES, NUM_CONSTRAINTS,
 };
@@ -591,4 +591,41 @@ fn sigma_schedule_follows_the_finished_episodes() {
     let d = ((base.x - t.x).powi(2) + (base.y - t.y).powi(2)).sqrt();
     let expected = shared_cfg.pose_weight * task_reward(r_pose, d, &shared_cfg);
     assert!((terms.pose - expected).abs() < 1e-6);
+}
+
+#[test]
+fn range_curriculum_widens_then_hands_over_to_the_sigma_schedule() {
+    let mut cfg = flat_task();
+    cfg.episode_length = 0.05; // 5 policy steps
+    cfg.command.radius = 0.8;
+    cfg.command.range_curriculum = RangeCurriculum {
+        enabled: true,
+        start_radius: 0.4,
+        step: 0.3,
+        advance_below: 100.0, // every error counts as good enough
+    };
+    cfg.reward.sigma_pos = 0.5;
+    cfg.reward.sigma_schedule = SigmaSchedule {
+        enabled: true,
+        pos: vec![[100.0, 0.3]],
+        rot: vec![],
+        smoothing: 1.0,
+    };
+    let mut pool = EnvPool::new(cfg, 3, 9).unwrap();
+    assert_eq!(pool.target_radius(), 0.4);
+    let zeros = vec![0.0; 3 * ACTION_DIM];
+    let mut radii = vec![];
+    for _ in 0..4 {
+        for _ in 0..5 {
+            pool.step(&zeros).unwrap();
+        }
+        radii.push((pool.target_radius(), pool.reward_sigmas().0));
+        // New episodes draw within the radius in force at their reset.
+        for env in pool.envs() {
+            let d = env.episode().target_distance;
+            assert!(d <= pool.target_radius() + 1e-5, "{d}");
+        }
+    }
+    // 0.4 → 0.7 → 0.8 (capped), and only then does σ_pos tighten.
+    assert_eq!(radii, vec![(0.4 + 0.3, 0.5), (0.8, 0.5), (0.8, 0.3), (0.8, 0.3)]);
 }

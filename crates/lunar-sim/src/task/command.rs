@@ -20,6 +20,35 @@ pub struct CommandConfig {
     pub height_span: f32,
     /// Bound of the roll, pitch and yaw offsets from the default EE orientation, rad.
     pub max_angle: f32,
+    /// Curriculum on the target radius.
+    pub range_curriculum: RangeCurriculum,
+}
+
+/// Targets start close (within the arm's reach, no walking needed) and move out to
+/// `radius` in steps, each time the finished episodes' mean final position error
+/// falls below `advance_below`. Disabled by default: the paper samples the full range.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RangeCurriculum {
+    /// Switch.
+    pub enabled: bool,
+    /// Target radius at the start, m.
+    pub start_radius: f32,
+    /// Radius added at each advance, m.
+    pub step: f32,
+    /// Advance when the moving average of the final position error is below this, m.
+    pub advance_below: f32,
+}
+
+impl Default for RangeCurriculum {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            start_radius: 0.4,
+            step: 0.2,
+            advance_below: 0.2,
+        }
+    }
 }
 
 impl Default for CommandConfig {
@@ -29,6 +58,7 @@ impl Default for CommandConfig {
             min_height: 0.1,
             height_span: 0.7,
             max_angle: 30f32.to_radians(),
+            range_curriculum: RangeCurriculum::default(),
         }
     }
 }
@@ -46,6 +76,13 @@ impl CommandConfig {
         .all(|v| *v >= 0.0 && v.is_finite());
         if !ok {
             return Err("command: radius, heights and max_angle must be finite and >= 0".into());
+        }
+        let c = &self.range_curriculum;
+        if !(c.start_radius >= 0.0 && c.step > 0.0 && c.advance_below > 0.0) {
+            return Err(
+                "command.range_curriculum: start_radius >= 0, step > 0 and advance_below > 0"
+                    .into(),
+            );
         }
         Ok(())
     }
