@@ -101,6 +101,20 @@ fn eval_writes_a_consistent_report() {
             assert_eq!(hard, 0);
         }
     }
+    // The Moon/Earth traces of the same policy: both gravities, one row per policy step.
+    let traces = dir.join("traces.png");
+    ok(&Command::new(env!("CARGO_BIN_EXE_gravity-traces"))
+        .args(["--checkpoint", policy.to_str().unwrap(), "--out"])
+        .arg(&traces)
+        .output()
+        .unwrap());
+    let csv = std::fs::read_to_string(traces.with_extension("csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    let moon = rows.iter().filter(|r| r.starts_with("moon,")).count();
+    let earth = rows.iter().filter(|r| r.starts_with("earth,")).count();
+    assert!(moon > 0 && earth > 0 && moon + earth == rows.len());
+    assert!(moon <= 500 && earth <= 500);
+    assert!(traces.metadata().unwrap().len() > 1000);
     let md = std::fs::read_to_string(report_dir.join("report.md")).unwrap();
     assert!(md.contains("| mean EE position error |") && md.contains("| 4.0 cm |"));
     let _ = std::fs::remove_dir_all(&dir);

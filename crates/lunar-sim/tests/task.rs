@@ -627,5 +627,8 @@ fn range_curriculum_widens_then_hands_over_to_the_sigma_schedule() {
         }
     }
     // 0.4 → 0.7 → 0.8 (capped), and only then does σ_pos tighten.
-    assert_eq!(radii, vec![(0.4 + 0.3, 0.5), (0.8, 0.5), (0.8, 0.3), (0.8, 0.3)]);
+    assert_eq!(
+        radii,
+        vec![(0.4 + 0.3, 0.5), (0.8, 0.5), (0.8, 0.3), (0.8, 0.3)]
+    );
 }
