@@ -1,6 +1,6 @@
 //! Learning curves of a training run from its `metrics.csv`: episode return,
 //! episode length, final EE position error and the hard-constraint violation
-//! rates, one panel each.
+//! rates, one panel each, as trailing means over 25 iterations.
 //!
 //! `cargo run --release --bin plot-training -- --run runs/cpu-seed1 --out curves.png`
 
@@ -50,6 +50,28 @@ fn read_columns(path: &std::path::Path) -> Result<HashMap<String, Vec<f64>>, Str
     Ok(cols)
 }
 
+/// Iterations in the trailing window of the plotted means: with few episodes ending
+/// per iteration, single iterations are too noisy to read.
+const SMOOTHING: usize = 25;
+
+/// The mean of the finite values among the last `window` entries (NaN if there are none).
+fn rolling_mean(v: &[f64], window: usize) -> Vec<f64> {
+    (0..v.len())
+        .map(|i| {
+            let w: Vec<f64> = v[i.saturating_sub(window - 1)..=i]
+                .iter()
+                .copied()
+                .filter(|x| x.is_finite())
+                .collect();
+            if w.is_empty() {
+                f64::NAN
+            } else {
+                w.iter().sum::<f64>() / w.len() as f64
+            }
+        })
+        .collect()
+}
+
 fn run(args: &Args) -> Result<(), String> {
     let cols = read_columns(&args.run.join("metrics.csv"))?;
     let x = cols
@@ -85,9 +107,9 @@ fn run(args: &Args) -> Result<(), String> {
         let areas = root.split_evenly((2, 2));
         let x_max = x.iter().cloned().fold(1.0, f64::max);
         for (area, (title, keys)) in areas.iter().zip(panels.iter()) {
-            let series: Vec<(&str, &Vec<f64>)> = keys
+            let series: Vec<(&str, Vec<f64>)> = keys
                 .iter()
-                .filter_map(|k| cols.get(*k).map(|v| (*k, v)))
+                .filter_map(|k| cols.get(*k).map(|v| (*k, rolling_mean(v, SMOOTHING))))
                 .collect();
             let finite = series
                 .iter()
