@@ -19,6 +19,7 @@ use serde::Serialize;
 
 use crate::plots;
 use crate::policy_file::load_lunar_policy;
+use crate::write_atomic;
 
 /// What to evaluate and how.
 #[derive(Clone, Debug)]
@@ -477,12 +478,6 @@ fn on_off(b: bool) -> &'static str {
     } else {
         "off"
     }
-}
-
-/// Writes `bytes` to `path` through a temporary file in the same folder.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    policy::io::write_atomic(path, bytes)
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
 #[cfg(test)]

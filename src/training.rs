@@ -7,7 +7,7 @@
 //! (deployable), `metrics.csv`, `metrics-<first iteration>.mcap` (Foxglove) and
 //! `run.toml` (the resolved configuration).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use cat_rl::runner::{IterationMetrics, Runner};
@@ -142,9 +142,9 @@ pub fn run_training(
         ));
     }
     p.train.checkpoint_path = Some(checkpoint.clone());
-    write_atomic(
+    crate::write_atomic(
         &out.join("run.toml"),
-        &toml::to_string(&p).map_err(|e| e.to_string())?,
+        toml::to_string(&p).map_err(|e| e.to_string())?.as_bytes(),
     )?;
 
     let env = LunarVecEnv::new(p.task.clone(), p.num_envs, p.train.seed)?;
@@ -260,14 +260,6 @@ pub fn plan_message(opts: &TrainOptions, plan: &TrainPlan) -> String {
     )
 }
 
-/// Writes `text` to `path` through a temporary file and a rename, so a reader
-/// never sees half a file.
-pub fn write_atomic(path: &Path, text: &str) -> Result<(), String> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| format!("cannot write {}: {e}", path.display()))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -291,17 +283,5 @@ mod tests {
         })
         .expect_err("unknown preset");
         assert!(err.contains("unknown preset 'moonwalk'"), "{err}");
-    }
-
-    #[test]
-    fn write_atomic_replaces_the_file_and_leaves_no_temporary() {
-        let dir = std::env::temp_dir().join(format!("lunar_cat_atomic_{}", std::process::id()));
-        std::fs::create_dir_all(&dir).expect("dir");
-        let path = dir.join("run.toml");
-        write_atomic(&path, "a = 1\n").expect("write");
-        write_atomic(&path, "a = 2\n").expect("rewrite");
-        assert_eq!(std::fs::read_to_string(&path).expect("read"), "a = 2\n");
-        assert!(!path.with_extension("tmp").exists());
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -10,8 +10,9 @@
 use std::path::PathBuf;
 
 use clap::Parser;
-use lunar_cat::eval::{parse_gravity, write_atomic};
+use lunar_cat::eval::parse_gravity;
 use lunar_cat::policy_file::load_lunar_policy;
+use lunar_cat::write_atomic;
 use lunar_sim::env::task_shared;
 use lunar_sim::task::{Env, OBS_DIM};
 use lunar_sim::world::{World, WorldTemplate};
