@@ -19,6 +19,15 @@ pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<(), String> 
         .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
+/// Ends a command-line tool's `main`: on failure, prints `error: …` to stderr and
+/// exits with status 2 (the convention of every lunar_cat binary).
+pub fn exit_on_error(result: Result<(), String>) {
+    if let Err(e) = result {
+        eprintln!("error: {e}");
+        std::process::exit(2);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

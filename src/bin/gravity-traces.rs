@@ -39,11 +39,7 @@ struct Args {
 type Trace = Vec<(f64, f64, f64)>;
 
 fn main() {
-    let args = Args::parse();
-    if let Err(e) = run(&args) {
-        eprintln!("error: {e}");
-        std::process::exit(2);
-    }
+    lunar_cat::exit_on_error(run(&Args::parse()));
 }
 
 fn trace(args: &Args, gravity: &str) -> Result<Trace, String> {

@@ -57,11 +57,7 @@ struct Args {
 }
 
 fn main() {
-    let args = Args::parse();
-    if let Err(e) = run(&args) {
-        eprintln!("error: {e}");
-        std::process::exit(2);
-    }
+    lunar_cat::exit_on_error(run(&Args::parse()));
 }
 
 fn run(args: &Args) -> Result<(), String> {

@@ -102,11 +102,5 @@ fn main() {
     };
     let result = run_training(&opts, &mut display);
     display.bar.finish();
-    match result {
-        Ok(summary) => print!("{}", summary.report()),
-        Err(e) => {
-            eprintln!("error: {e}");
-            std::process::exit(2);
-        }
-    }
+    lunar_cat::exit_on_error(result.map(|summary| print!("{}", summary.report())));
 }
