@@ -65,6 +65,23 @@ pub fn parse_gravity(s: &str) -> Result<Gravity, String> {
     }
 }
 
+/// Replaces the terrain preset (keeping the terrain seed) and the gravity of `task`
+/// where given, as the `--terrain` and `--gravity` options of `eval` and `play` do.
+pub fn override_world(
+    task: &mut TaskConfig,
+    terrain: Option<&str>,
+    gravity: Option<&str>,
+) -> Result<(), String> {
+    if let Some(name) = terrain {
+        let preset: TerrainPreset = name.parse()?;
+        task.world.terrain = TerrainConfig::preset(preset, task.world.terrain.seed);
+    }
+    if let Some(g) = gravity {
+        task.world.gravity = parse_gravity(g)?;
+    }
+    Ok(())
+}
+
 /// One evaluated episode.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct EpisodeRecord {
@@ -206,13 +223,7 @@ pub fn run_eval(
         return Err("num_envs must be at least 1".into());
     }
     let (mut policy, mut task) = load_lunar_policy(&opts.checkpoint, opts.num_envs)?;
-    if let Some(name) = &opts.terrain {
-        let preset: TerrainPreset = name.parse()?;
-        task.world.terrain = TerrainConfig::preset(preset, task.world.terrain.seed);
-    }
-    if let Some(g) = &opts.gravity {
-        task.world.gravity = parse_gravity(g)?;
-    }
+    override_world(&mut task, opts.terrain.as_deref(), opts.gravity.as_deref())?;
     // The protocol samples the full target range, whatever curriculum trained the policy.
     task.command.range_curriculum.enabled = false;
     task.validate()?;
@@ -412,11 +423,11 @@ impl EvalReport {
             .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
         let json = serde_json::to_string_pretty(&self.to_json()).map_err(|e| e.to_string())?;
         write_atomic(&dir.join("report.json"), json.as_bytes())?;
-        self.write_figures(dir)?;
+        self.write_figures(dir, &self.summary())?;
         write_atomic(&dir.join("report.md"), self.markdown().as_bytes())
     }
 
-    fn write_figures(&self, dir: &Path) -> Result<(), String> {
+    fn write_figures(&self, dir: &Path, s: &EvalSummary) -> Result<(), String> {
         let eps = &self.episodes;
         let pos_cm: Vec<f64> = eps
             .iter()
@@ -446,7 +457,6 @@ impl EvalReport {
             &dist,
             &pos_cm,
         )?;
-        let s = self.summary();
         let bars: Vec<(String, f64, bool)> = s
             .violation_time
             .iter()

@@ -14,7 +14,7 @@ use std::path::Path;
 use lunar_sim::config::JOINT_NAMES;
 use lunar_sim::env::task_shared;
 use lunar_sim::task::constraint::{CONSTRAINT_NAMES, HARD, P_RANGE};
-use lunar_sim::task::reward::REWARD_TERMS;
+use lunar_sim::task::reward::{joint_power, REWARD_TERMS};
 use lunar_sim::task::{Env, TaskConfig, ACTION_DIM, OBS_DIM};
 use lunar_sim::world::{World, WorldTemplate};
 use rapier3d::prelude::*;
@@ -131,12 +131,7 @@ pub fn record(
         t = summary.steps as u64 * step_ns;
         let world = env.world();
         let (pos_err, rot_err) = env.ee_errors();
-        let power: f32 = world
-            .qd()
-            .iter()
-            .zip(world.tau())
-            .map(|(v, f)| (v * f).abs())
-            .sum();
+        let power = joint_power(world.qd(), world.tau());
         let step = json!({
             "timestamp": stamp(t),
             "episode": summary.episodes,

@@ -39,12 +39,6 @@ pub fn policy_metadata(task: &TaskConfig) -> Result<Vec<(&'static str, String)>,
     ])
 }
 
-/// The task config stored in the policy file or checkpoint at `path`.
-pub fn task_config_of(path: &Path) -> Result<TaskConfig, String> {
-    let st = SafeTensors::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    task_config_from(&st, path)
-}
-
 fn task_config_from(st: &SafeTensors, path: &Path) -> Result<TaskConfig, String> {
     let text = st.metadata.get(TASK_CONFIG_KEY).ok_or_else(|| {
         format!(

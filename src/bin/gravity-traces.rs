@@ -14,6 +14,7 @@ use lunar_cat::eval::parse_gravity;
 use lunar_cat::policy_file::load_lunar_policy;
 use lunar_cat::write_atomic;
 use lunar_sim::env::task_shared;
+use lunar_sim::task::reward::joint_power;
 use lunar_sim::task::{Env, OBS_DIM};
 use lunar_sim::world::{World, WorldTemplate};
 use plotters::prelude::*;
@@ -58,7 +59,7 @@ fn trace(args: &Args, gravity: &str) -> Result<Trace, String> {
         let action = policy.act(&obs).to_vec();
         let r = env.step(&action, &shared);
         let w = env.world();
-        let power: f32 = w.qd().iter().zip(w.tau()).map(|(v, t)| (v * t).abs()).sum();
+        let power = joint_power(w.qd(), w.tau());
         out.push((
             out.len() as f64 * dt + dt,
             w.base_height() as f64,

@@ -12,11 +12,10 @@
 use std::path::PathBuf;
 
 use clap::{Parser, ValueEnum};
-use lunar_cat::eval::parse_gravity;
+use lunar_cat::eval::override_world;
 use lunar_cat::play::{record, ActionSource, DeltaModel};
 use lunar_cat::policy_file::load_lunar_policy;
 use lunar_sim::task::TaskConfig;
-use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
 use policy::io::SafeTensors;
 use rand::SeedableRng;
 
@@ -78,13 +77,7 @@ fn run(args: &Args) -> Result<(), String> {
         }
         None => (TaskConfig::default(), None, None),
     };
-    if let Some(name) = &args.terrain {
-        let preset: TerrainPreset = name.parse()?;
-        task.world.terrain = TerrainConfig::preset(preset, task.world.terrain.seed);
-    }
-    if let Some(g) = &args.gravity {
-        task.world.gravity = parse_gravity(g)?;
-    }
+    override_world(&mut task, args.terrain.as_deref(), args.gravity.as_deref())?;
     let source = match (choice, policy) {
         (Actions::Policy, Some(p)) => ActionSource::Policy(Box::new(p)),
         (Actions::Policy, None) => {
