@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use cat_rl::runner::IterationMetrics;
 
@@ -49,6 +49,7 @@ pub fn flatten(m: &IterationMetrics) -> Vec<(String, f64)> {
 
 /// Appends metric records to a CSV file and an MCAP file.
 pub struct MetricsLog {
+    csv_path: PathBuf,
     csv: BufWriter<File>,
     columns: Option<Vec<String>>,
     mcap: mcap::Writer<BufWriter<File>>,
@@ -57,19 +58,38 @@ pub struct MetricsLog {
 }
 
 impl MetricsLog {
-    /// Opens `csv_path` for appending (its header is kept if it exists) and
-    /// creates `mcap_path` (an MCAP file cannot be appended to).
-    pub fn open(csv_path: &Path, mcap_path: &Path) -> Result<Self, String> {
+    /// Opens `csv_path` for appending from iteration `start` on and creates
+    /// `mcap_path` (an MCAP file cannot be appended to). An existing CSV keeps
+    /// its header, extended if a record brings new names, and loses its rows of
+    /// iterations `start` and later: those came after the checkpoint a resumed
+    /// run restarts from, and are about to be logged again.
+    pub fn open(csv_path: &Path, mcap_path: &Path, start: usize) -> Result<Self, String> {
         let existing = std::fs::read_to_string(csv_path).ok();
-        let columns = existing
+        let columns: Option<Vec<String>> = existing
             .as_deref()
             .and_then(|t| t.lines().next())
             .map(|h| h.split(',').map(str::to_string).collect());
-        let csv = OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(csv_path)
-            .map_err(|e| format!("cannot open {}: {e}", csv_path.display()))?;
+        if let (Some(text), Some(cols)) = (&existing, &columns) {
+            let at = cols.iter().position(|c| c == "iteration");
+            let kept: Vec<&str> = text
+                .lines()
+                .skip(1)
+                .filter(|line| {
+                    let it = at.and_then(|i| line.split(',').nth(i)?.parse::<f64>().ok());
+                    it.is_none_or(|it| it < start as f64)
+                })
+                .collect();
+            if kept.len() + 1 < text.lines().count() {
+                let mut out = cols.join(",");
+                out.push('\n');
+                for line in kept {
+                    out.push_str(line);
+                    out.push('\n');
+                }
+                crate::write_atomic(csv_path, out.as_bytes())?;
+            }
+        }
+        let csv = open_append(csv_path)?;
         let file = File::create(mcap_path)
             .map_err(|e| format!("cannot create {}: {e}", mcap_path.display()))?;
         let mut mcap = mcap::WriteOptions::new()
@@ -84,6 +104,7 @@ impl MetricsLog {
             .add_channel(sid, "/train/metrics", "json", &BTreeMap::new())
             .map_err(|e| format!("mcap: {e}"))?;
         Ok(Self {
+            csv_path: csv_path.to_path_buf(),
             csv: BufWriter::new(csv),
             columns,
             mcap,
@@ -94,6 +115,17 @@ impl MetricsLog {
 
     /// Writes one record; the first record of a new CSV fixes its columns.
     pub fn write(&mut self, record: &[(String, f64)]) -> Result<(), String> {
+        if let Some(columns) = &self.columns {
+            let new: Vec<String> = record
+                .iter()
+                .map(|(k, _)| k)
+                .filter(|k| !columns.contains(k))
+                .cloned()
+                .collect();
+            if !new.is_empty() {
+                self.extend_header(new)?;
+            }
+        }
         if self.columns.is_none() {
             let names: Vec<String> = record.iter().map(|(k, _)| k.clone()).collect();
             writeln!(self.csv, "{}", names.join(",")).map_err(|e| e.to_string())?;
@@ -136,11 +168,75 @@ impl MetricsLog {
             .map_err(|e| format!("mcap: {e}"))
     }
 
+    /// Adds `new` columns to an existing CSV: a resumed run whose code logs more
+    /// metrics than the one that started it keeps them all. The file is rewritten
+    /// atomically, with empty cells in the earlier rows.
+    fn extend_header(&mut self, new: Vec<String>) -> Result<(), String> {
+        self.csv.flush().map_err(|e| e.to_string())?;
+        let text = std::fs::read_to_string(&self.csv_path)
+            .map_err(|e| format!("cannot read {}: {e}", self.csv_path.display()))?;
+        let padding = ",".repeat(new.len());
+        let mut columns = self.columns.take().unwrap_or_default();
+        columns.extend(new);
+        let mut out = columns.join(",");
+        out.push('\n');
+        for line in text.lines().skip(1) {
+            out.push_str(line);
+            out.push_str(&padding);
+            out.push('\n');
+        }
+        crate::write_atomic(&self.csv_path, out.as_bytes())?;
+        self.csv = BufWriter::new(open_append(&self.csv_path)?);
+        self.columns = Some(columns);
+        Ok(())
+    }
+
     /// Finishes the MCAP file (writes its summary); the CSV is flushed after every record.
     pub fn finish(mut self) -> Result<(), String> {
         self.mcap
             .finish()
             .map_err(|e| format!("mcap: {e}"))
             .map(|_| ())
+    }
+}
+
+fn open_append(path: &Path) -> Result<File, String> {
+    OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(|e| format!("cannot open {}: {e}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(pairs: &[(&str, f64)]) -> Vec<(String, f64)> {
+        pairs.iter().map(|(k, v)| (k.to_string(), *v)).collect()
+    }
+
+    #[test]
+    fn a_resumed_log_keeps_its_rows_and_gains_new_columns() {
+        let dir = std::env::temp_dir().join(format!("lunar_cat_metrics_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv = dir.join("metrics.csv");
+        let _ = std::fs::remove_file(&csv);
+        let mut log = MetricsLog::open(&csv, &dir.join("a.mcap"), 0).unwrap();
+        log.write(&record(&[("iteration", 0.0), ("a", 1.5)]))
+            .unwrap();
+        // Logged after the checkpoint the run resumes from: dropped on resume.
+        log.write(&record(&[("iteration", 1.0), ("a", 9.0)]))
+            .unwrap();
+        log.finish().unwrap();
+        let mut log = MetricsLog::open(&csv, &dir.join("b.mcap"), 1).unwrap();
+        log.write(&record(&[("iteration", 1.0), ("a", 2.0), ("b", 3.0)]))
+            .unwrap();
+        log.write(&record(&[("iteration", 2.0), ("b", 4.0)]))
+            .unwrap();
+        log.finish().unwrap();
+        let text = std::fs::read_to_string(&csv).unwrap();
+        assert_eq!(text, "iteration,a,b\n0,1.5,\n1,2,3\n2,,4\n");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

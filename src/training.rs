@@ -167,6 +167,7 @@ pub fn run_training(
     let mut log = MetricsLog::open(
         &out.join("metrics.csv"),
         &out.join(format!("metrics-{start_iteration}.mcap")),
+        start_iteration,
     )?;
     progress.start(&TrainPlan {
         preset: p.clone(),

@@ -9,8 +9,8 @@ use lunar_sim::task::constraint::{
     violations, ConstraintConfig, ConstraintInputs, JointLimits, CONSTRAINT_NAMES, NUM_CONSTRAINTS,
 };
 use lunar_sim::task::reward::{
-    action_rate_reward, base_gate, joint_power, pose_reward, power_reward, task_reward, GateForm,
-    RewardConfig, SigmaSchedule,
+    action_rate_reward, approach_reward, base_gate, joint_power, pose_reward, power_reward,
+    task_reward, GateForm, RewardConfig, SigmaSchedule,
 };
 use lunar_sim::task::{TaskConfig, ACTION_DIM, OBS_DIM, OBS_LAYOUT};
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
@@ -79,6 +79,60 @@ fn base_gate_limits_inside_and_outside_the_radius() {
         0.8 * (-4.0f32).exp(),
         1e-4
     ));
+}
+
+#[test]
+fn approach_term_by_hand() {
+    let cfg = RewardConfig::default();
+    assert_eq!(
+        cfg.approach_weight, 0.0,
+        "off by default: the paper has no such term"
+    );
+    // Far out (gate ≈ 1): the speed towards the target over 0.2 m/s, clipped to [0, 1].
+    let g = base_gate(2.6, 0.6, 10.0);
+    assert!(close(approach_reward(0.1, 2.6, &cfg), 0.5 * g, 1e-6));
+    assert!(close(approach_reward(0.2, 2.6, &cfg), g, 1e-6));
+    assert!(close(approach_reward(0.7, 2.6, &cfg), g, 1e-6), "saturates");
+    assert_eq!(
+        approach_reward(-0.1, 2.6, &cfg),
+        0.0,
+        "walking away earns nothing"
+    );
+    // At the radius, half; well inside, nothing: the pose term takes over.
+    assert!(close(approach_reward(0.2, 0.6, &cfg), 0.5, 1e-6));
+    assert!(approach_reward(0.2, 0.0, &cfg) < 3e-3);
+}
+
+#[test]
+fn approach_term_reads_the_base_velocity_towards_the_target() {
+    let mut cfg = flat_task();
+    cfg.reward.approach_weight = 2.0;
+    let mut pool = EnvPool::new(cfg, 1, 3).unwrap();
+    {
+        let env = &mut pool.envs_mut()[0];
+        let world = env.world_mut();
+        let mut state = world.default_state(0.0, 0.0, 0.3);
+        // 0.05 m/s towards a target 2 m out along +x, 0.2 m/s across it.
+        state.base_linvel = Vector::new(0.05, 0.2, 0.0);
+        world.reset(&state);
+        env.set_target(Pose::from_parts(
+            Vector::new(2.0, 0.0, 0.4),
+            Rotation::IDENTITY,
+        ));
+    }
+    let env = &pool.envs()[0];
+    let base = env.world().base_pose().translation;
+    let d = ((2.0 - base.x).powi(2) + base.y.powi(2)).sqrt();
+    let (pos, rot) = env.ee_errors();
+    let terms = env.reward_terms(pool.shared(), pos, rot);
+    let towards = (0.05 * (2.0 - base.x) - 0.2 * base.y) / d;
+    let expected = 2.0 * base_gate(d, 0.6, 10.0) * towards / 0.2;
+    assert!(
+        close(terms.approach, expected, 1e-4),
+        "{} vs {expected}",
+        terms.approach
+    );
+    assert!(close(terms.approach, 2.0 * 0.25, 0.02));
 }
 
 #[test]

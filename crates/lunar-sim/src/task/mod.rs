@@ -21,8 +21,8 @@ use constraint::{
     violations, ConstraintConfig, ConstraintInputs, JointLimits, HARD, NUM_CONSTRAINTS,
 };
 use reward::{
-    action_rate_reward, joint_power, pose_reward, power_reward, task_reward, RewardConfig,
-    RewardTerms,
+    action_rate_reward, approach_reward, joint_power, pose_reward, power_reward, task_reward,
+    RewardConfig, RewardTerms,
 };
 
 /// Number of actions: one position offset per joint.
@@ -212,7 +212,7 @@ pub struct EpisodeInfo {
     /// Policy steps taken.
     pub length: usize,
     /// Sum of each reward term, in [`reward::REWARD_TERMS`] order.
-    pub reward_sums: [f32; 5],
+    pub reward_sums: [f32; 6],
     /// Steps with each constraint violated (c > 0).
     pub violation_steps: [u32; NUM_CONSTRAINTS],
     /// End-effector position error at the last step, m.
@@ -522,6 +522,12 @@ impl Env {
         let t = self.target.translation;
         let d_base = ((base.x - t.x).powi(2) + (base.y - t.y).powi(2)).sqrt();
         let r_pose = pose_reward(e_pos2, e_rot, cfg.sigma_pos, cfg.sigma_rot);
+        let v = w.base_linvel();
+        let speed_towards = if d_base > 0.0 {
+            (v.x * (t.x - base.x) + v.y * (t.y - base.y)) / d_base
+        } else {
+            0.0
+        };
         let (qd, tau) = (w.qd(), w.tau());
         let legs = 0..NUM_LEG_JOINTS;
         let arm = NUM_LEG_JOINTS..NUM_JOINTS;
@@ -549,6 +555,7 @@ impl Env {
                     &self.previous_action[arm],
                     cfg.action_rate_scale,
                 ),
+            approach: cfg.approach_weight * approach_reward(speed_towards, d_base, cfg),
         }
     }
 

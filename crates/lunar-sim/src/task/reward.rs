@@ -51,6 +51,12 @@ pub struct RewardConfig {
     pub action_rate_arm_weight: f32,
     /// Scale of the action-rate kernels (action units).
     pub action_rate_scale: f32,
+    /// Weight of the approach term (0 = off, the paper's set of terms).
+    pub approach_weight: f32,
+    /// Base speed towards the target at which the approach term saturates, m/s.
+    /// Below the base-speed constraint's limit, so that the term never pays for
+    /// a violation.
+    pub approach_speed: f32,
     /// Stepwise tightening of σ_pos and σ_rot as the final errors fall.
     pub sigma_schedule: SigmaSchedule,
 }
@@ -131,6 +137,8 @@ impl Default for RewardConfig {
             action_rate_legs_weight: 0.2,
             action_rate_arm_weight: 0.25,
             action_rate_scale: 0.25,
+            approach_weight: 0.0,
+            approach_speed: 0.2,
             sigma_schedule: SigmaSchedule::default(),
         }
     }
@@ -146,6 +154,7 @@ impl RewardConfig {
             ("power_legs_scale", self.power_legs_scale),
             ("power_arm_scale", self.power_arm_scale),
             ("action_rate_scale", self.action_rate_scale),
+            ("approach_speed", self.approach_speed),
         ];
         check_bounded_below("reward", &positive, 0.0, false)?;
         let weights = [
@@ -154,6 +163,7 @@ impl RewardConfig {
             ("power_arm_weight", self.power_arm_weight),
             ("action_rate_legs_weight", self.action_rate_legs_weight),
             ("action_rate_arm_weight", self.action_rate_arm_weight),
+            ("approach_weight", self.approach_weight),
             ("base_radius", self.base_radius),
             ("gate_steepness", self.gate_steepness),
         ];
@@ -198,6 +208,21 @@ pub fn task_reward(r_pose: f32, d_base: f32, cfg: &RewardConfig) -> f32 {
     }
 }
 
+/// The approach term (before its weight): the base's horizontal speed towards
+/// the target, `speed_towards` (m/s, negative when moving away), as a fraction
+/// of `cfg.approach_speed`, clipped to [0, 1], times the base gate at `d_base`
+/// (m). It pays for walking towards a target that is out of the arm's reach,
+/// and fades to nothing once the base is within `base_radius`.
+///
+/// Why: the pose term pays for walking only through r_pos, which is tiny while
+/// the target is far, so a policy that has not yet found a gait sees almost no
+/// signal for one. This dense, non-negative term gives it one; it is off by
+/// default because the paper's reward has no such term.
+pub fn approach_reward(speed_towards: f32, d_base: f32, cfg: &RewardConfig) -> f32 {
+    let g = base_gate(d_base, cfg.base_radius, cfg.gate_steepness);
+    g * (speed_towards / cfg.approach_speed).clamp(0.0, 1.0)
+}
+
 /// Mechanical power Σ|q̇ᵢ·τᵢ| over a group of joints, W.
 pub fn joint_power(qd: &[f32], tau: &[f32]) -> f32 {
     qd.iter().zip(tau).map(|(v, t)| (v * t).abs()).sum()
@@ -220,12 +245,13 @@ pub fn action_rate_reward(action: &[f32], previous: &[f32], scale: f32) -> f32 {
 }
 
 /// Names of the reward terms, in the order of [`RewardTerms::as_array`].
-pub const REWARD_TERMS: [&str; 5] = [
+pub const REWARD_TERMS: [&str; 6] = [
     "pose",
     "power_legs",
     "power_arm",
     "action_rate_legs",
     "action_rate_arm",
+    "approach",
 ];
 
 /// One step's weighted reward terms; their sum is the step reward.
@@ -241,17 +267,20 @@ pub struct RewardTerms {
     pub action_rate_legs: f32,
     /// Weighted arm action-rate term.
     pub action_rate_arm: f32,
+    /// Weighted approach term.
+    pub approach: f32,
 }
 
 impl RewardTerms {
     /// The terms in [`REWARD_TERMS`] order.
-    pub fn as_array(&self) -> [f32; 5] {
+    pub fn as_array(&self) -> [f32; 6] {
         [
             self.pose,
             self.power_legs,
             self.power_arm,
             self.action_rate_legs,
             self.action_rate_arm,
+            self.approach,
         ]
     }
 

@@ -1,0 +1,75 @@
+//! How uneven is a policy's stance? Runs a policy deterministically on 64 envs for
+//! 400 policy steps and prints the distribution of the std of the four foot
+//! forces, in units of the robot's weight m·g: read at the last physics step of
+//! each policy step (what the `foot_force_std` constraint reads) and averaged over
+//! the policy step's physics steps.
+//!
+//! `cargo run --release --example foot_force_probe -- models/lunar-cpu/policy.safetensors`
+//!
+//! The task runs at decimation 1 with each action held for the policy's own
+//! decimation, so that every physics step's foot forces can be read; the
+//! behaviour is the policy's (TRAINING_LOG.md, section 7).
+
+use std::path::Path;
+
+use lunar_cat::policy_file::load_lunar_policy;
+use lunar_sim::env::EnvPool;
+
+const ENVS: usize = 64;
+const POLICY_STEPS: usize = 400;
+/// Histogram bin width, in m·g.
+const BIN: f32 = 0.25;
+const BINS: usize = 8;
+
+fn std_of_four(f: &[f32; 4]) -> f32 {
+    let mean = f.iter().sum::<f32>() / 4.0;
+    (f.iter().map(|x| (x - mean) * (x - mean)).sum::<f32>() / 4.0).sqrt()
+}
+
+fn main() {
+    let path = std::env::args()
+        .nth(1)
+        .expect("usage: foot_force_probe POLICY_FILE");
+    let (mut policy, mut task) =
+        load_lunar_policy(Path::new(&path), ENVS).unwrap_or_else(|e| panic!("{e}"));
+    let decimation = task.decimation;
+    task.decimation = 1;
+    let mut pool = EnvPool::new(task, ENVS, 7).unwrap_or_else(|e| panic!("{e}"));
+    pool.reset();
+    let weight = pool.shared().weight;
+    let mut last_hist = [0usize; BINS];
+    let mut mean_hist = [0usize; BINS];
+    for _ in 0..POLICY_STEPS {
+        let action = policy.act(pool.observations()).to_vec();
+        let mut mean = vec![[0f32; 4]; ENVS];
+        for _ in 0..decimation {
+            pool.step(&action).unwrap_or_else(|e| panic!("{e}"));
+            for (m, env) in mean.iter_mut().zip(pool.envs()) {
+                for (m, f) in m.iter_mut().zip(env.world().foot_forces()) {
+                    *m += f / decimation as f32;
+                }
+            }
+        }
+        for (m, env) in mean.iter().zip(pool.envs()) {
+            let bin = |s: f32| ((s / weight / BIN) as usize).min(BINS - 1);
+            last_hist[bin(std_of_four(env.world().foot_forces()))] += 1;
+            mean_hist[bin(std_of_four(m))] += 1;
+        }
+    }
+    let total = (ENVS * POLICY_STEPS) as f64;
+    println!("weight m·g = {weight:.1} N, {ENVS} envs × {POLICY_STEPS} policy steps");
+    println!("foot-force std (m·g) | last physics step | policy-step mean");
+    for b in 0..BINS {
+        let upper = if b + 1 == BINS {
+            "∞".to_string()
+        } else {
+            format!("{:.2}", (b + 1) as f32 * BIN)
+        };
+        println!(
+            "{:.2}–{upper} | {:.2} % | {:.2} %",
+            b as f32 * BIN,
+            100.0 * last_hist[b] as f64 / total,
+            100.0 * mean_hist[b] as f64 / total
+        );
+    }
+}
