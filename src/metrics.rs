@@ -80,13 +80,7 @@ impl MetricsLog {
                 })
                 .collect();
             if kept.len() + 1 < text.lines().count() {
-                let mut out = cols.join(",");
-                out.push('\n');
-                for line in kept {
-                    out.push_str(line);
-                    out.push('\n');
-                }
-                crate::write_atomic(csv_path, out.as_bytes())?;
+                rewrite_csv(csv_path, cols, kept, "")?;
             }
         }
         let csv = open_append(csv_path)?;
@@ -178,14 +172,7 @@ impl MetricsLog {
         let padding = ",".repeat(new.len());
         let mut columns = self.columns.take().unwrap_or_default();
         columns.extend(new);
-        let mut out = columns.join(",");
-        out.push('\n');
-        for line in text.lines().skip(1) {
-            out.push_str(line);
-            out.push_str(&padding);
-            out.push('\n');
-        }
-        crate::write_atomic(&self.csv_path, out.as_bytes())?;
+        rewrite_csv(&self.csv_path, &columns, text.lines().skip(1), &padding)?;
         self.csv = BufWriter::new(open_append(&self.csv_path)?);
         self.columns = Some(columns);
         Ok(())
@@ -198,6 +185,24 @@ impl MetricsLog {
             .map_err(|e| format!("mcap: {e}"))
             .map(|_| ())
     }
+}
+
+/// Writes `columns` as the header, then each of `rows` followed by `padding`
+/// (empty cells for columns the rows predate), atomically.
+fn rewrite_csv<'a>(
+    path: &Path,
+    columns: &[String],
+    rows: impl IntoIterator<Item = &'a str>,
+    padding: &str,
+) -> Result<(), String> {
+    let mut out = columns.join(",");
+    out.push('\n');
+    for row in rows {
+        out.push_str(row);
+        out.push_str(padding);
+        out.push('\n');
+    }
+    crate::write_atomic(path, out.as_bytes())
 }
 
 fn open_append(path: &Path) -> Result<File, String> {
