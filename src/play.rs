@@ -148,6 +148,7 @@ pub fn record(
             "joint_power_w": power,
             "ee_position_error_m": pos_err,
             "ee_orientation_error_rad": rot_err,
+            "body_contact_force_n": body_contacts(world),
         });
         w.write("/step", t, &step)?;
         let p = world.ee_pose().translation;
@@ -171,6 +172,21 @@ pub fn record(
     summary.messages = w.finish()?;
     std::fs::rename(&tmp, out).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
     Ok(summary)
+}
+
+/// The links other than the feet that pushed on the terrain during the last
+/// physics step, by URDF link name, with their normal force (N): which link a
+/// `body_contact` termination came from.
+fn body_contacts(world: &World) -> Value {
+    let links = &world.template().model.links;
+    Value::Object(
+        links
+            .iter()
+            .zip(world.body_contact_forces())
+            .filter(|(_, f)| **f > 0.0)
+            .map(|(l, f)| (l.name.clone(), json!(f)))
+            .collect(),
+    )
 }
 
 fn named(names: &[&str], values: &[f32]) -> Value {
@@ -450,14 +466,15 @@ fn schema_json(name: &str) -> String {
         }),
         _ => json!({
             "title": name, "type": "object",
-            "description": "One policy step of lunar_cat play: rewards, CaT violations and delta, joint torques (N·m), positions (rad), base height (m), joint power (W), EE errors (m, rad).",
+            "description": "One policy step of lunar_cat play: rewards, CaT violations and delta, joint torques (N·m), positions (rad), base height (m), joint power (W), EE errors (m, rad), and the normal force (N) on each non-foot link touching the terrain.",
             "properties": {"timestamp": time, "episode": {"type": "integer"}, "reward": {"type": "number"},
                 "reward_terms": {"type": "object"}, "violations": {"type": "object"},
                 "delta": {"type": ["number", "null"]}, "terminated": {"type": "boolean"}, "truncated": {"type": "boolean"},
                 "action": {"type": "array", "items": {"type": "number"}},
                 "joint_torque": {"type": "object"}, "joint_position": {"type": "object"},
                 "base_height_m": {"type": "number"}, "joint_power_w": {"type": "number"},
-                "ee_position_error_m": {"type": "number"}, "ee_orientation_error_rad": {"type": "number"}},
+                "ee_position_error_m": {"type": "number"}, "ee_orientation_error_rad": {"type": "number"},
+                "body_contact_force_n": {"type": "object"}},
         }),
     };
     schema.to_string()

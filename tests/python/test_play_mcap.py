@@ -103,6 +103,15 @@ def test_replay_without_a_checkpoint_counts_episodes(tmp_path):
     assert sum(m["terminated"] or m["truncated"] for m in steps) == 2
     assert all(m["delta"] is None for m in steps)
     assert {m["episode"] for m in steps} == {0, 1}
+    # The links touching the terrain are robot links other than the feet, and a step
+    # that names one violates body_contact (its force is the largest over the substeps).
+    robot = next(m for t, _, m in messages if t == "/scene/robot")
+    links = {e["id"] for e in robot["entities"]}
+    touching = [m for m in steps if m["body_contact_force_n"]]
+    for m in touching:
+        assert set(m["body_contact_force_n"]) <= links
+        assert all(f > 0.0 for f in m["body_contact_force_n"].values())
+        assert m["violations"]["body_contact"] > 0.0
 
 
 def test_play_reports_bad_input(tmp_path):

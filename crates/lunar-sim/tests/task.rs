@@ -9,8 +9,8 @@ use lunar_sim::task::constraint::{
     violations, ConstraintConfig, ConstraintInputs, JointLimits, CONSTRAINT_NAMES, NUM_CONSTRAINTS,
 };
 use lunar_sim::task::reward::{
-    action_rate_reward, approach_reward, base_gate, joint_power, pose_reward, power_reward,
-    task_reward, GateForm, RewardConfig, SigmaSchedule,
+    action_rate_reward, approach_reward, base_gate, joint_power, pose_reward, position_reward,
+    power_reward, task_reward, GateForm, RewardConfig, SigmaSchedule,
 };
 use lunar_sim::task::{TaskConfig, ACTION_DIM, OBS_DIM, OBS_LAYOUT};
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
@@ -133,6 +133,51 @@ fn approach_term_reads_the_base_velocity_towards_the_target() {
         terms.approach
     );
     assert!(close(terms.approach, 2.0 * 0.25, 0.02));
+}
+
+#[test]
+fn position_term_by_hand() {
+    let cfg = RewardConfig::default();
+    assert_eq!(
+        cfg.position_weight, 0.0,
+        "off by default: the paper has no such term"
+    );
+    // exp(-0.04/0.25) for a 0.2 m error at σ_pos = 0.25 m², 1 on target.
+    assert!(close(position_reward(0.04, 0.25), 0.852_143_8, 1e-6));
+    assert_eq!(position_reward(0.0, 0.25), 1.0);
+    // Unlike r_pose it ignores the orientation: the same position pays the same
+    // at any rotation error, and it equals r_pose at zero rotation error.
+    assert_eq!(
+        position_reward(0.04, 0.25),
+        pose_reward(0.04, 0.0, 0.25, 0.05)
+    );
+    assert!(pose_reward(0.04, 0.5, 0.25, 0.05) < 1e-4);
+}
+
+#[test]
+fn position_term_reads_the_ee_error_at_the_scheduled_sigma() {
+    let mut cfg = flat_task();
+    cfg.reward.position_weight = 2.0;
+    cfg.reward.sigma_pos = 0.25;
+    let mut pool = EnvPool::new(cfg, 1, 3).unwrap();
+    let ee = pool.envs()[0].world().ee_pose();
+    // A target 0.3 m above the EE, turned 1 rad: only the position counts.
+    pool.envs_mut()[0].set_target(Pose::from_parts(
+        ee.translation + Vector::new(0.0, 0.0, 0.3),
+        ee.rotation * Rotation::from_rotation_x(1.0),
+    ));
+    let env = &pool.envs()[0];
+    let (pos, rot) = env.ee_errors();
+    assert!(
+        close(pos, 0.3, 1e-5) && close(rot, 1.0, 1e-4),
+        "{pos} {rot}"
+    );
+    let terms = env.reward_terms(pool.shared(), pos, rot);
+    assert!(
+        close(terms.position, 2.0 * (-0.09f32 / 0.25).exp(), 1e-5),
+        "{}",
+        terms.position
+    );
 }
 
 #[test]

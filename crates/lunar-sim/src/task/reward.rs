@@ -57,6 +57,9 @@ pub struct RewardConfig {
     /// Below the base-speed constraint's limit, so that the term never pays for
     /// a violation.
     pub approach_speed: f32,
+    /// Weight of the additive position term exp(−e_pos/σ_pos) (0 = off, the
+    /// paper's set of terms).
+    pub position_weight: f32,
     /// Stepwise tightening of σ_pos and σ_rot as the final errors fall.
     pub sigma_schedule: SigmaSchedule,
 }
@@ -139,6 +142,7 @@ impl Default for RewardConfig {
             action_rate_scale: 0.25,
             approach_weight: 0.0,
             approach_speed: 0.2,
+            position_weight: 0.0,
             sigma_schedule: SigmaSchedule::default(),
         }
     }
@@ -164,6 +168,7 @@ impl RewardConfig {
             ("action_rate_legs_weight", self.action_rate_legs_weight),
             ("action_rate_arm_weight", self.action_rate_arm_weight),
             ("approach_weight", self.approach_weight),
+            ("position_weight", self.position_weight),
             ("base_radius", self.base_radius),
             ("gate_steepness", self.gate_steepness),
         ];
@@ -223,6 +228,18 @@ pub fn approach_reward(speed_towards: f32, d_base: f32, cfg: &RewardConfig) -> f
     g * (speed_towards / cfg.approach_speed).clamp(0.0, 1.0)
 }
 
+/// The position term (before its weight): exp(−e_pos2/σ_pos), the position
+/// kernel of r_pose on its own, with `e_pos2` the squared position error (m²).
+///
+/// Why: in r_pose = r_pos · r_rot the position signal is scaled by r_rot, which
+/// stays small (0.1–0.4) while σ_rot tightens, so a policy learns the cheap wrist
+/// turn and keeps its arm at one posture for every target. This additive term
+/// pays for reaching whatever the orientation; it is off by default because the
+/// paper's reward has no such term (TRAINING_LOG.md, section 10).
+pub fn position_reward(e_pos2: f32, sigma_pos: f32) -> f32 {
+    (-e_pos2 / sigma_pos).exp()
+}
+
 /// Mechanical power Σ|q̇ᵢ·τᵢ| over a group of joints, W.
 pub fn joint_power(qd: &[f32], tau: &[f32]) -> f32 {
     qd.iter().zip(tau).map(|(v, t)| (v * t).abs()).sum()
@@ -245,13 +262,14 @@ pub fn action_rate_reward(action: &[f32], previous: &[f32], scale: f32) -> f32 {
 }
 
 /// Names of the reward terms, in the order of [`RewardTerms::as_array`].
-pub const REWARD_TERMS: [&str; 6] = [
+pub const REWARD_TERMS: [&str; 7] = [
     "pose",
     "power_legs",
     "power_arm",
     "action_rate_legs",
     "action_rate_arm",
     "approach",
+    "position",
 ];
 
 /// One step's weighted reward terms; their sum is the step reward.
@@ -269,11 +287,13 @@ pub struct RewardTerms {
     pub action_rate_arm: f32,
     /// Weighted approach term.
     pub approach: f32,
+    /// Weighted additive position term.
+    pub position: f32,
 }
 
 impl RewardTerms {
     /// The terms in [`REWARD_TERMS`] order.
-    pub fn as_array(&self) -> [f32; 6] {
+    pub fn as_array(&self) -> [f32; 7] {
         [
             self.pose,
             self.power_legs,
@@ -281,6 +301,7 @@ impl RewardTerms {
             self.action_rate_legs,
             self.action_rate_arm,
             self.approach,
+            self.position,
         ]
     }
 

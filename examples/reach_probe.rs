@@ -1,0 +1,183 @@
+//! Can the arm reach the targets without walking, and does a policy use it? For
+//! 256 episodes of the `cpu` task (seed 0, DR and noise on), it prints the final
+//! EE position error binned by the target's distance from the spawn point, for:
+//!
+//! - the default pose, read at spawn;
+//! - zero actions held for the whole 10 s episode (the robot stands);
+//! - optionally, a trained policy run deterministically for its episode (the
+//!   same targets: the policy's own task config draws them from the same seed);
+//! - the arm's inverse kinematics for the EE position with the base where it
+//!   spawned (coordinate descent over the six arm joints within their soft
+//!   ranges, forward kinematics through `World::reset`), read kinematically, and
+//!   after holding it for 2 s under PD control with the legs at the default pose,
+//!   with the share of episodes in which a non-foot body touched something while
+//!   held.
+//!
+//! `cargo run --release --example reach_probe -- [POLICY_FILE]`
+//!
+//! The held IK error is what a policy that stands still and moves only its arm
+//! could reach (TRAINING_LOG.md, section 10).
+
+use std::path::Path;
+
+use lunar_cat::policy_file::load_lunar_policy;
+use lunar_cat::presets::preset;
+use lunar_sim::config::{NUM_JOINTS, NUM_LEG_JOINTS};
+use lunar_sim::env::EnvPool;
+use lunar_sim::task::{TaskConfig, ACTION_DIM, OBS_DIM, OBS_LAYOUT};
+use lunar_sim::world::{RobotState, World};
+use rapier3d::prelude::Vector;
+
+const ENVS: usize = 256;
+const SEED: u64 = 0;
+const HOLD_STEPS: usize = 400;
+const BINS: [f32; 5] = [0.0, 0.3, 0.6, 0.9, 1.21];
+/// Policy step at which the spread of the arm joints is read (5 s at 50 Hz).
+const SPREAD_STEP: usize = 250;
+/// Start of the arm joints' offsets from the default pose in the observation.
+const ARM_OFFSETS: usize = OBS_LAYOUT[3].1.start + NUM_LEG_JOINTS;
+
+/// EE position error, m, with the world reset to `q` at the base state `state`.
+fn fk_error(world: &mut World, state: &RobotState, q: &[f32; NUM_JOINTS], target: Vector) -> f32 {
+    let mut s = *state;
+    s.q = *q;
+    world.reset(&s);
+    (world.ee_pose().translation - target).length()
+}
+
+/// The final position error of each env's first episode, m, with `act` mapping
+/// the pool's observations to its actions.
+fn episode_errors(task: TaskConfig, mut act: impl FnMut(&[f32]) -> Vec<f32>) -> Vec<f32> {
+    let mut pool = EnvPool::new(task, ENVS, SEED).unwrap_or_else(|e| panic!("{e}"));
+    pool.reset();
+    let mut errors = vec![None; ENVS];
+    while errors.iter().any(Option::is_none) {
+        let actions = act(pool.observations());
+        pool.step(&actions).unwrap_or_else(|e| panic!("{e}"));
+        for (e, info) in errors.iter_mut().zip(pool.finished()) {
+            if let (None, Some(info)) = (&e, info) {
+                *e = Some(info.final_position_error);
+            }
+        }
+    }
+    errors.into_iter().flatten().collect()
+}
+
+/// Per episode: target distance from spawn, default-pose error, IK error
+/// (kinematic), IK error held, 1 if a non-foot body touched while held.
+fn arm_ik(task: TaskConfig) -> Vec<[f32; 5]> {
+    let mut pool = EnvPool::new(task, ENVS, SEED).unwrap_or_else(|e| panic!("{e}"));
+    pool.reset();
+    let limits = pool.shared().limits.soft_range;
+    let mut rows = Vec::new();
+    for env in pool.envs_mut() {
+        let target = env.target().translation;
+        let spawn = env.world().robot_state();
+        let world = env.world_mut();
+        let default_error = fk_error(world, &spawn, &spawn.q, target);
+        let (mut q, mut best, mut step) = (spawn.q, default_error, 0.4f32);
+        while step > 1e-3 {
+            let mut improved = false;
+            for j in NUM_LEG_JOINTS..NUM_JOINTS {
+                for sign in [-1.0f32, 1.0] {
+                    let mut c = q;
+                    c[j] = (c[j] + sign * step).clamp(limits[j][0], limits[j][1]);
+                    let e = fk_error(world, &spawn, &c, target);
+                    if e < best {
+                        (best, q, improved) = (e, c, true);
+                    }
+                }
+            }
+            if !improved {
+                step *= 0.5;
+            }
+        }
+        world.reset(&spawn);
+        world.set_targets(&q);
+        let mut contact = false;
+        for _ in 0..HOLD_STEPS {
+            world.step();
+            contact |= world.body_contact();
+        }
+        let held = (world.ee_pose().translation - target).length();
+        let d = (target.x - spawn.base_position.x).hypot(target.y - spawn.base_position.y);
+        rows.push([d, default_error, best, held, contact as u8 as f32]);
+    }
+    rows
+}
+
+fn main() {
+    let task = preset("cpu").unwrap_or_else(|e| panic!("{e}")).task;
+    let ik = arm_ik(task.clone());
+    let zero = episode_errors(task, |_| vec![0.0; ENVS * ACTION_DIM]);
+    // With a policy: also the spread of its arm joints across the 256 episodes
+    // at 5 s, rad. Targets all around the robot need a spread of the waist.
+    let mut arm_spread = [0.0f32; NUM_JOINTS - NUM_LEG_JOINTS];
+    let policy = std::env::args().nth(1).map(|path| {
+        let (mut policy, task) =
+            load_lunar_policy(Path::new(&path), ENVS).unwrap_or_else(|e| panic!("{e}"));
+        let mut calls = 0;
+        episode_errors(task, |obs| {
+            calls += 1;
+            if calls == SPREAD_STEP {
+                for (k, spread) in arm_spread.iter_mut().enumerate() {
+                    let col = |i: usize| obs[i * OBS_DIM + ARM_OFFSETS + k];
+                    let mean = (0..ENVS).map(col).sum::<f32>() / ENVS as f32;
+                    let var = (0..ENVS).map(|i| (col(i) - mean).powi(2)).sum::<f32>();
+                    *spread = (var / ENVS as f32).sqrt();
+                }
+            }
+            policy.act(obs).to_vec()
+        })
+    });
+    println!("{ENVS} targets of the cpu task (seed {SEED}); final position error, cm (bin means)");
+    println!(
+        "target distance (m) | n | default pose | zero action, 10 s | policy, 10 s | arm IK | arm IK held 2 s | body contact while held"
+    );
+    let mut bins: Vec<[f32; 2]> = BINS.windows(2).map(|w| [w[0], w[1]]).collect();
+    bins.push([0.0, f32::INFINITY]);
+    for [lo, hi] in bins {
+        let sel: Vec<usize> = (0..ENVS)
+            .filter(|&i| ik[i][0] >= lo && ik[i][0] < hi)
+            .collect();
+        let mean = |f: &dyn Fn(usize) -> f32| {
+            100.0 * sel.iter().map(|&i| f(i)).sum::<f32>() / sel.len().max(1) as f32
+        };
+        let label = if hi.is_finite() {
+            format!("{lo:.1}–{hi:.1}")
+        } else {
+            "all".into()
+        };
+        let policy_cell = policy
+            .as_ref()
+            .map_or("–".into(), |p| format!("{:.1}", mean(&|i| p[i])));
+        println!(
+            "{label} | {} | {:.1} | {:.1} | {policy_cell} | {:.1} | {:.1} | {:.0} %",
+            sel.len(),
+            mean(&|i| ik[i][1]),
+            mean(&|i| zero[i]),
+            mean(&|i| ik[i][2]),
+            mean(&|i| ik[i][3]),
+            mean(&|i| ik[i][4]),
+        );
+    }
+    if policy.is_some() {
+        let names = [
+            "waist",
+            "shoulder",
+            "elbow",
+            "forearm_roll",
+            "wrist_angle",
+            "wrist_rotate",
+        ];
+        let spread: Vec<String> = names
+            .iter()
+            .zip(arm_spread)
+            .map(|(n, s)| format!("{n} {s:.2}"))
+            .collect();
+        println!(
+            "policy's arm joints at 5 s, std across the episodes (rad): {}",
+            spread.join(", ")
+        );
+    }
+}
