@@ -114,8 +114,9 @@ fn main() {
     // at 5 s, rad. Targets all around the robot need a spread of the waist.
     let mut arm_spread = [0.0f32; NUM_JOINTS - NUM_LEG_JOINTS];
     let policy = std::env::args().nth(1).map(|path| {
-        let (mut policy, task) =
+        let (mut policy, mut task) =
             load_lunar_policy(Path::new(&path), ENVS).unwrap_or_else(|e| panic!("{e}"));
+        task.command.use_paper_protocol();
         let mut calls = 0;
         episode_errors(task, |obs| {
             calls += 1;

@@ -224,8 +224,9 @@ pub fn run_eval(
     }
     let (mut policy, mut task) = load_lunar_policy(&opts.checkpoint, opts.num_envs)?;
     override_world(&mut task, opts.terrain.as_deref(), opts.gravity.as_deref())?;
-    // The protocol samples the full target range, whatever curriculum trained the policy.
-    task.command.range_curriculum.enabled = false;
+    // The protocol samples the full target range, one target per episode, whatever
+    // curriculum or resampling trained the policy.
+    task.command.use_paper_protocol();
     task.validate()?;
     let started = Instant::now();
     let mut pool = EnvPool::new(task.clone(), opts.num_envs, opts.seed)?;

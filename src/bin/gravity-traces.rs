@@ -46,6 +46,7 @@ fn main() {
 fn trace(args: &Args, gravity: &str) -> Result<Trace, String> {
     let (mut policy, mut task) = load_lunar_policy(&args.checkpoint, 1)?;
     task.world.gravity = parse_gravity(gravity)?;
+    task.command.use_paper_protocol();
     task.validate()?;
     let template = WorldTemplate::new(task.world.clone())?;
     let shared = task_shared(task.clone(), &template);

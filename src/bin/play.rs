@@ -78,6 +78,8 @@ fn run(args: &Args) -> Result<(), String> {
         None => (TaskConfig::default(), None, None),
     };
     override_world(&mut task, args.terrain.as_deref(), args.gravity.as_deref())?;
+    // A replay shows the task as evaluated: one target per episode.
+    task.command.use_paper_protocol();
     let source = match (choice, policy) {
         (Actions::Policy, Some(p)) => ActionSource::Policy(Box::new(p)),
         (Actions::Policy, None) => {

@@ -181,6 +181,43 @@ fn position_term_reads_the_ee_error_at_the_scheduled_sigma() {
 }
 
 #[test]
+fn targets_are_resampled_around_the_robot_at_the_interval() {
+    let mut cfg = flat_task();
+    cfg.decimation = 4; // 20 ms policy steps
+    cfg.command.resample_interval = 0.2; // every 10 policy steps
+    assert_eq!(cfg.resample_steps(), 10);
+    let mut pool = EnvPool::new(cfg.clone(), 1, 5).unwrap();
+    pool.reset();
+    let zero = vec![0.0; ACTION_DIM];
+    let mut targets = vec![pool.envs()[0].target()];
+    for step in 1..=30 {
+        pool.step(&zero).unwrap();
+        let env = &pool.envs()[0];
+        let t = env.target();
+        let changed = t.translation != targets.last().unwrap().translation;
+        assert_eq!(changed, step % 10 == 0, "step {step}");
+        if changed {
+            // Drawn around where the robot stands now, within the radius.
+            let base = env.world().base_pose().translation;
+            let d = (t.translation.x - base.x).hypot(t.translation.y - base.y);
+            assert!(d <= cfg.command.radius + 1e-5, "{d}");
+            targets.push(t);
+        }
+    }
+    assert_eq!(targets.len(), 4);
+    // The paper's protocol keeps one target per episode.
+    cfg.command.use_paper_protocol();
+    assert_eq!(cfg.resample_steps(), 0);
+    let mut pool = EnvPool::new(cfg, 1, 5).unwrap();
+    pool.reset();
+    let first = pool.envs()[0].target();
+    for _ in 0..30 {
+        pool.step(&zero).unwrap();
+    }
+    assert_eq!(pool.envs()[0].target(), first);
+}
+
+#[test]
 fn power_and_action_rate_terms_by_hand() {
     assert_eq!(
         joint_power(&[1.0, -2.0, 0.5], &[3.0, 4.0, -2.0]),

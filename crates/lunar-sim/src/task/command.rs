@@ -20,6 +20,11 @@ pub struct CommandConfig {
     pub height_span: f32,
     /// Bound of the roll, pitch and yaw offsets from the default EE orientation, rad.
     pub max_angle: f32,
+    /// Draw a new target around the robot every this many seconds of an episode
+    /// (0 = never: one target per episode, the paper's protocol). A training
+    /// aid: 128 envs with 10 s episodes see only ~6 new targets per iteration,
+    /// and the arm's reach has to generalise over targets.
+    pub resample_interval: f32,
     /// Curriculum on the target radius.
     pub range_curriculum: RangeCurriculum,
 }
@@ -58,12 +63,21 @@ impl Default for CommandConfig {
             min_height: 0.1,
             height_span: 0.7,
             max_angle: 30f32.to_radians(),
+            resample_interval: 0.0,
             range_curriculum: RangeCurriculum::default(),
         }
     }
 }
 
 impl CommandConfig {
+    /// The paper's evaluation protocol: the full target range (no range
+    /// curriculum) and one target per episode (no resampling), whatever the
+    /// policy was trained with.
+    pub fn use_paper_protocol(&mut self) {
+        self.range_curriculum.enabled = false;
+        self.resample_interval = 0.0;
+    }
+
     /// All extents must be non-negative.
     pub fn validate(&self) -> Result<(), String> {
         let ok = [
@@ -71,11 +85,15 @@ impl CommandConfig {
             self.min_height,
             self.height_span,
             self.max_angle,
+            self.resample_interval,
         ]
         .iter()
         .all(|v| *v >= 0.0 && v.is_finite());
         if !ok {
-            return Err("command: radius, heights and max_angle must be finite and >= 0".into());
+            return Err(
+                "command: radius, heights, max_angle and resample_interval must be finite and >= 0"
+                    .into(),
+            );
         }
         let c = &self.range_curriculum;
         if !(c.start_radius >= 0.0 && c.step > 0.0 && c.advance_below > 0.0) {

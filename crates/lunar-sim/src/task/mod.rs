@@ -15,7 +15,7 @@ use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{WorldConfig, NUM_JOINTS, NUM_LEG_JOINTS};
-use crate::world::{World, SCAN_POINTS};
+use crate::world::{heading, World, SCAN_POINTS};
 use command::{rotation_angle, sample_target, CommandConfig};
 use constraint::{
     violations, ConstraintConfig, ConstraintInputs, JointLimits, HARD, NUM_CONSTRAINTS,
@@ -198,6 +198,11 @@ impl TaskConfig {
     /// Policy steps per episode.
     pub fn episode_steps(&self) -> usize {
         (self.episode_length / (self.world.dt * self.decimation as f32)).round() as usize
+    }
+
+    /// Policy steps between two targets of one episode (0 = one target per episode).
+    pub fn resample_steps(&self) -> usize {
+        (self.command.resample_interval / (self.world.dt * self.decimation as f32)).round() as usize
     }
 
     /// Largest action delay in physics steps.
@@ -476,6 +481,10 @@ impl Env {
         self.episode.final_orientation_error = rot_err;
         self.episode.terminated = terminated;
         self.episode.truncated = truncated;
+        let every = cfg.resample_steps();
+        if every > 0 && self.step % every == 0 && !terminated && !truncated {
+            self.resample_target(shared);
+        }
         StepResult {
             reward: terms.total(),
             terms,
@@ -483,6 +492,21 @@ impl Env {
             terminated,
             truncated,
         }
+    }
+
+    /// A new target around the robot's current XY and heading, drawn as at reset
+    /// (`command.resample_interval`).
+    fn resample_target(&mut self, shared: &TaskShared) {
+        let pose = self.world.base_pose();
+        let t = pose.translation;
+        self.target = sample_target(
+            &mut self.rng,
+            &shared.config.command,
+            self.world.ground(),
+            [t.x, t.y],
+            heading(pose.rotation),
+            shared.ee_default,
+        );
     }
 
     /// [`Env::step`], then a reset if the episode ended; returns the finished
