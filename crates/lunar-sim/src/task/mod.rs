@@ -482,7 +482,7 @@ impl Env {
         self.episode.terminated = terminated;
         self.episode.truncated = truncated;
         let every = cfg.resample_steps();
-        if every > 0 && self.step % every == 0 && !terminated && !truncated {
+        if every > 0 && self.step.is_multiple_of(every) && !terminated && !truncated {
             self.resample_target(shared);
         }
         StepResult {
