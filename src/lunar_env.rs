@@ -1,7 +1,7 @@
 //! [`LunarVecEnv`]: the lunar reach [`EnvPool`] behind `cat_rl::VecEnv`.
 
 use cat_rl::env::{ConstraintSpec, StepView, VecEnv};
-use lunar_sim::env::EnvPool;
+use lunar_sim::env::{CurriculumState, EnvPool};
 use lunar_sim::task::constraint::{CONSTRAINT_NAMES, HARD, P_RANGE};
 use lunar_sim::task::reward::REWARD_TERMS;
 use lunar_sim::task::{EpisodeInfo, TaskConfig, ACTION_DIM, OBS_DIM};
@@ -67,6 +67,37 @@ impl VecEnv for LunarVecEnv {
         self.pool = EnvPool::new(self.config.clone(), n, seed)
             .expect("the config was validated at construction");
         self.finished.clear();
+    }
+
+    /// `[σ_pos, σ_rot, radius, average e_pos², average e_rot, episodes averaged]`,
+    /// the averages NaN before the first episode.
+    fn curriculum_state(&self) -> Vec<f32> {
+        let c = self.pool.curriculum_state();
+        let [pos2, rot] = c.error_average.unwrap_or([f32::NAN; 2]);
+        vec![
+            c.sigma_pos,
+            c.sigma_rot,
+            c.radius,
+            pos2,
+            rot,
+            c.error_count as f32,
+        ]
+    }
+
+    fn set_curriculum_state(&mut self, state: &[f32]) -> Result<(), String> {
+        let &[sigma_pos, sigma_rot, radius, pos2, rot, count] = state else {
+            return Err(format!(
+                "curriculum state has {} values, expected 6",
+                state.len()
+            ));
+        };
+        self.pool.set_curriculum_state(&CurriculumState {
+            sigma_pos,
+            sigma_rot,
+            radius,
+            error_average: (!pos2.is_nan()).then_some([pos2, rot]),
+            error_count: count as usize,
+        })
     }
 
     fn observations(&self) -> &[f32] {

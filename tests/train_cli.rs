@@ -83,6 +83,88 @@ fn smoke_training_writes_its_files_and_resumes() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The value of `column` in each data row of the run's metrics.csv.
+fn csv_column(dir: &Path, column: &str) -> Vec<f64> {
+    let rows = csv_rows(dir);
+    let k = rows[0]
+        .split(',')
+        .position(|c| c == column)
+        .unwrap_or_else(|| panic!("no {column} column"));
+    rows[1..]
+        .iter()
+        .map(|r| r.split(',').nth(k).expect("cell").parse().expect("number"))
+        .collect()
+}
+
+#[test]
+fn a_resumed_run_continues_its_sigma_schedule() {
+    let dir = scratch("sigma");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let cfg = dir.join("sigma.toml");
+    let out = dir.join("run");
+    let (c, o) = (cfg.to_str().expect("utf-8"), out.to_str().expect("utf-8"));
+    // Episodes of 0.2 s (10 policy steps), so that 8 envs finish 8 episodes every 10
+    // steps and the schedule (warm after 1/0.25 = 4 episodes) tightens at once.
+    let preset = |pos: &str, rot: &str| {
+        format!(
+            "[s]\nnum_envs = 8\n[s.train]\nnum_steps_per_env = 16\nactor_hidden = [32]\n\
+             critic_hidden = [32]\n[s.task]\ndecimation = 4\nepisode_length = 0.2\n\
+             [s.task.reward]\nsigma_pos = 0.5\nsigma_rot = 0.5\n\
+             [s.task.reward.sigma_schedule]\nenabled = true\nsmoothing = 0.25\n\
+             pos = [[{pos}, 0.3]]\nrot = [[{rot}, 0.2]]\n"
+        )
+    };
+    // Every error is below 100 m² and 10 rad.
+    std::fs::write(&cfg, preset("100.0", "10.0")).expect("write");
+    let first = train(&[
+        "--config",
+        c,
+        "--preset",
+        "s",
+        "--iterations",
+        "2",
+        "--out",
+        o,
+    ]);
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let st = policy::io::SafeTensors::read(&out.join("checkpoint.safetensors")).expect("read");
+    let state = st.get_f32("env.curriculum", Some(&[6])).expect("stored");
+    assert_eq!((state[0], state[1]), (0.3, 0.2), "{state:?}");
+    assert!(state[5] >= 4.0, "episodes averaged: {}", state[5]);
+    // Resumed with thresholds no error reaches: a schedule started again would stay
+    // at 0.5; the restored one is still at 0.3 / 0.2.
+    std::fs::write(&cfg, preset("1e-9", "1e-9")).expect("write");
+    let resumed = train(&[
+        "--config",
+        c,
+        "--preset",
+        "s",
+        "--iterations",
+        "4",
+        "--out",
+        o,
+        "--resume",
+    ]);
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    assert_eq!(
+        csv_column(&out, "sigma_pos"),
+        [0.3, 0.3, 0.3, 0.3].map(|v: f32| v as f64)
+    );
+    assert_eq!(
+        csv_column(&out, "sigma_rot"),
+        [0.2, 0.2, 0.2, 0.2].map(|v: f32| v as f64)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn bad_input_gives_a_clear_error() {
     let dir = scratch("bad");

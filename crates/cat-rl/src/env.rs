@@ -89,4 +89,16 @@ pub trait VecEnv {
     fn load_state(&mut self, _state: &[u8]) -> Result<(), String> {
         Err("this environment cannot restore a saved state".into())
     }
+    /// Where the env's own training schedules stand (reward kernels, command range…),
+    /// as plain numbers; empty if it has none. Checkpoints store it even when the
+    /// full state cannot be saved, so that a resumed run continues its schedules
+    /// instead of starting them again.
+    fn curriculum_state(&self) -> Vec<f32> {
+        Vec::new()
+    }
+    /// Restores [`VecEnv::curriculum_state`]; called on resume after the envs were
+    /// reset or restored.
+    fn set_curriculum_state(&mut self, _state: &[f32]) -> Result<(), String> {
+        Err("this environment has no curriculum state to restore".into())
+    }
 }

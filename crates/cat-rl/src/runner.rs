@@ -524,6 +524,13 @@ impl<E: VecEnv> Runner<E> {
         if let Some(s) = self.env.save_state() {
             st.insert("env.state", Tensor::from_u8(&s));
         }
+        let curriculum = self.env.curriculum_state();
+        if !curriculum.is_empty() {
+            st.insert(
+                "env.curriculum",
+                Tensor::from_f32(&[curriculum.len()], &curriculum),
+            );
+        }
         let info = serde_json::json!({
             "iteration": self.iteration,
             "total_env_steps": self.total_env_steps,
@@ -625,6 +632,12 @@ impl<E: VecEnv> Runner<E> {
         match st.get_u8("env.state") {
             Ok(s) => self.env.load_state(s).map_err(RunnerError::Mismatch)?,
             Err(_) => self.env.reset(rng.next_u64()),
+        }
+        // Checkpoints written before the curricula were stored start them again.
+        if let Ok(c) = st.get_f32("env.curriculum", None) {
+            self.env
+                .set_curriculum_state(&c)
+                .map_err(RunnerError::Mismatch)?;
         }
         self.ac = ac;
         self.norm = norm;

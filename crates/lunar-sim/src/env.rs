@@ -17,6 +17,22 @@ use crate::task::reward::SigmaSchedule;
 use crate::task::{Env, EpisodeInfo, TaskConfig, TaskShared, ACTION_DIM, OBS_DIM};
 use crate::world::{World, WorldTemplate};
 
+/// Where the σ schedule and the range curriculum stand ([`EnvPool::curriculum_state`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CurriculumState {
+    /// Current σ_pos, m².
+    pub sigma_pos: f32,
+    /// Current σ_rot, rad.
+    pub sigma_rot: f32,
+    /// Current target radius, m.
+    pub radius: f32,
+    /// Moving average of the squared final position error (m²) and final
+    /// orientation error (rad), once an episode has been folded in.
+    pub error_average: Option<[f32; 2]>,
+    /// Episodes folded into the average since it (re)started.
+    pub error_count: usize,
+}
+
 /// N environments of the lunar reach task.
 pub struct EnvPool {
     shared: Arc<TaskShared>,
@@ -30,6 +46,8 @@ pub struct EnvPool {
     /// Moving average of the finished episodes' squared final position error (m²)
     /// and final orientation error (rad), for the σ schedule.
     error_average: Option<[f32; 2]>,
+    /// Episodes folded into `error_average` since it (re)started.
+    error_count: usize,
     /// The configured (final) target radius of the range curriculum, m.
     full_radius: f32,
 }
@@ -68,6 +86,7 @@ impl EnvPool {
             truncated: vec![false; num_envs],
             finished: vec![None; num_envs],
             error_average: None,
+            error_count: 0,
             full_radius,
         };
         pool.reset();
@@ -143,7 +162,10 @@ impl EnvPool {
     /// sees the change from its next reset (range) or step (σ).
     ///
     /// The σ schedule waits for the full range: a σ tightened on near targets would
-    /// leave far ones with almost no reward.
+    /// leave far ones with almost no reward. Neither curriculum acts before the
+    /// average holds 1/smoothing episodes (50 at the default 0.02): the first
+    /// episodes to end are the ones that fail within a second, and a single one of
+    /// them once tightened σ for good (TRAINING_LOG.md, section 12).
     fn update_curricula(&mut self) {
         let cfg = &self.shared.config;
         let (schedule, range) = (&cfg.reward.sigma_schedule, &cfg.command.range_curriculum);
@@ -160,8 +182,10 @@ impl EnvPool {
                 None => e,
                 Some(m) => [m[0] + a * (e[0] - m[0]), m[1] + a * (e[1] - m[1])],
             });
+            self.error_count += 1;
         }
-        let Some([pos2, rot]) = self.error_average else {
+        let warm = self.error_count as f32 * a >= 1.0;
+        let (Some([pos2, rot]), true) = (self.error_average, warm) else {
             return;
         };
         let radius = cfg.command.radius;
@@ -175,6 +199,7 @@ impl EnvPool {
                     .radius = wider;
                 // Measure the new range afresh.
                 self.error_average = None;
+                self.error_count = 0;
             }
             return;
         }
@@ -190,6 +215,44 @@ impl EnvPool {
             shared.config.reward.sigma_pos = sigma_pos;
             shared.config.reward.sigma_rot = sigma_rot;
         }
+    }
+
+    /// Where the curricula stand: σ_pos, σ_rot, the target radius and the error
+    /// average. A checkpoint stores it, so that a resumed run continues its
+    /// schedules instead of starting them again.
+    pub fn curriculum_state(&self) -> CurriculumState {
+        let r = &self.shared.config.reward;
+        CurriculumState {
+            sigma_pos: r.sigma_pos,
+            sigma_rot: r.sigma_rot,
+            radius: self.shared.config.command.radius,
+            error_average: self.error_average,
+            error_count: self.error_count,
+        }
+    }
+
+    /// Restores [`EnvPool::curriculum_state`], then starts new episodes so that
+    /// their targets come from the restored range.
+    pub fn set_curriculum_state(&mut self, state: &CurriculumState) -> Result<(), String> {
+        let ok = state.sigma_pos > 0.0
+            && state.sigma_rot > 0.0
+            && state.radius >= 0.0
+            && state.radius <= self.full_radius;
+        if !ok {
+            return Err(format!(
+                "curriculum state out of range for this task: {state:?} (radius at most {} m)",
+                self.full_radius
+            ));
+        }
+        let shared = Arc::get_mut(&mut self.shared)
+            .expect("the pool is the only owner of its shared task facts");
+        shared.config.reward.sigma_pos = state.sigma_pos;
+        shared.config.reward.sigma_rot = state.sigma_rot;
+        shared.config.command.radius = state.radius;
+        self.error_average = state.error_average;
+        self.error_count = state.error_count;
+        self.reset();
+        Ok(())
     }
 
     /// The reward kernels' current widths (σ_pos m², σ_rot rad); they change only

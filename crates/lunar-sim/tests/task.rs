@@ -679,6 +679,49 @@ fn sigma_schedule_tightens_by_hand() {
 }
 
 #[test]
+fn curricula_wait_for_enough_episodes_and_their_state_round_trips() {
+    let mut cfg = flat_task();
+    cfg.episode_length = 0.1; // 10 policy steps
+    cfg.reward.sigma_pos = 0.5;
+    cfg.reward.sigma_rot = 0.5;
+    cfg.reward.sigma_schedule = SigmaSchedule {
+        enabled: true,
+        pos: vec![[100.0, 0.3]],
+        rot: vec![[10.0, 0.2]],
+        smoothing: 0.5, // warm after 1/0.5 = 2 episodes
+    };
+    let mut pool = EnvPool::new(cfg.clone(), 1, 5).unwrap();
+    let zeros = vec![0.0; ACTION_DIM];
+    for _ in 0..10 {
+        pool.step(&zeros).unwrap();
+    }
+    assert!(pool.error_average().is_some(), "one episode has ended");
+    assert_eq!(
+        pool.reward_sigmas(),
+        (0.5, 0.5),
+        "one episode is not enough"
+    );
+    for _ in 0..10 {
+        pool.step(&zeros).unwrap();
+    }
+    assert_eq!(pool.reward_sigmas(), (0.3, 0.2), "two are");
+    let state = pool.curriculum_state();
+    assert_eq!(state.error_count, 2);
+    assert_eq!((state.sigma_pos, state.sigma_rot), (0.3, 0.2));
+    // A fresh pool takes the state over, and a radius beyond the task's is refused.
+    let mut fresh = EnvPool::new(cfg, 1, 9).unwrap();
+    fresh.set_curriculum_state(&state).unwrap();
+    assert_eq!(fresh.curriculum_state(), state);
+    assert_eq!(fresh.reward_sigmas(), (0.3, 0.2));
+    let too_far = lunar_sim::env::CurriculumState {
+        radius: 5.0,
+        ..state
+    };
+    let err = fresh.set_curriculum_state(&too_far).unwrap_err();
+    assert!(err.contains("radius at most 1.2"), "{err}");
+}
+
+#[test]
 fn sigma_schedule_follows_the_finished_episodes() {
     let mut cfg = flat_task();
     cfg.episode_length = 0.1; // 10 policy steps
