@@ -22,7 +22,7 @@ use std::path::Path;
 
 use lunar_cat::policy_file::load_lunar_policy;
 use lunar_cat::presets::preset;
-use lunar_sim::config::{NUM_JOINTS, NUM_LEG_JOINTS};
+use lunar_sim::config::{JOINT_NAMES, NUM_JOINTS, NUM_LEG_JOINTS};
 use lunar_sim::env::EnvPool;
 use lunar_sim::task::{TaskConfig, ACTION_DIM, OBS_DIM, OBS_LAYOUT};
 use lunar_sim::world::{RobotState, World};
@@ -163,15 +163,7 @@ fn main() {
         );
     }
     if policy.is_some() {
-        let names = [
-            "waist",
-            "shoulder",
-            "elbow",
-            "forearm_roll",
-            "wrist_angle",
-            "wrist_rotate",
-        ];
-        let spread: Vec<String> = names
+        let spread: Vec<String> = JOINT_NAMES[NUM_LEG_JOINTS..]
             .iter()
             .zip(arm_spread)
             .map(|(n, s)| format!("{n} {s:.2}"))

@@ -11,6 +11,14 @@ fn train(args: &[&str]) -> std::process::Output {
         .expect("the train binary runs")
 }
 
+fn assert_success(run: &std::process::Output) {
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
+
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("lunar_cat_{name}_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -30,11 +38,7 @@ fn smoke_training_writes_its_files_and_resumes() {
     let dir = scratch("smoke");
     let out = dir.to_str().expect("utf-8 path");
     let first = train(&["--preset", "smoke", "--iterations", "2", "--out", out]);
-    assert!(
-        first.status.success(),
-        "{}",
-        String::from_utf8_lossy(&first.stderr)
-    );
+    assert_success(&first);
     for f in [
         "checkpoint.safetensors",
         "policy.safetensors",
@@ -67,11 +71,7 @@ fn smoke_training_writes_its_files_and_resumes() {
         out,
         "--resume",
     ]);
-    assert!(
-        resumed.status.success(),
-        "{}",
-        String::from_utf8_lossy(&resumed.stderr)
-    );
+    assert_success(&resumed);
     let rows = csv_rows(&dir);
     assert_eq!(rows.len(), 5);
     assert!(
@@ -126,11 +126,7 @@ fn a_resumed_run_continues_its_sigma_schedule() {
         "--out",
         o,
     ]);
-    assert!(
-        first.status.success(),
-        "{}",
-        String::from_utf8_lossy(&first.stderr)
-    );
+    assert_success(&first);
     let st = policy::io::SafeTensors::read(&out.join("checkpoint.safetensors")).expect("read");
     let state = st.get_f32("env.curriculum", Some(&[6])).expect("stored");
     assert_eq!((state[0], state[1]), (0.3, 0.2), "{state:?}");
@@ -149,11 +145,7 @@ fn a_resumed_run_continues_its_sigma_schedule() {
         o,
         "--resume",
     ]);
-    assert!(
-        resumed.status.success(),
-        "{}",
-        String::from_utf8_lossy(&resumed.stderr)
-    );
+    assert_success(&resumed);
     assert_eq!(
         csv_column(&out, "sigma_pos"),
         [0.3, 0.3, 0.3, 0.3].map(|v: f32| v as f64)

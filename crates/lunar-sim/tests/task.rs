@@ -678,18 +678,25 @@ fn sigma_schedule_tightens_by_hand() {
     assert_eq!(SigmaSchedule::tighten(&steps, 2.0, 0.1), 0.1);
 }
 
-#[test]
-fn curricula_wait_for_enough_episodes_and_their_state_round_trips() {
+/// The flat task with 10-step episodes, σ_pos = σ_rot = 0.5 and the σ schedule
+/// `pos`, `rot` at smoothing 0.5 (warm after 1/0.5 = 2 episodes).
+fn scheduled_task(pos: Vec<[f32; 2]>, rot: Vec<[f32; 2]>) -> TaskConfig {
     let mut cfg = flat_task();
     cfg.episode_length = 0.1; // 10 policy steps
     cfg.reward.sigma_pos = 0.5;
     cfg.reward.sigma_rot = 0.5;
     cfg.reward.sigma_schedule = SigmaSchedule {
         enabled: true,
-        pos: vec![[100.0, 0.3]],
-        rot: vec![[10.0, 0.2]],
-        smoothing: 0.5, // warm after 1/0.5 = 2 episodes
+        pos,
+        rot,
+        smoothing: 0.5,
     };
+    cfg
+}
+
+#[test]
+fn curricula_wait_for_enough_episodes_and_their_state_round_trips() {
+    let cfg = scheduled_task(vec![[100.0, 0.3]], vec![[10.0, 0.2]]);
     let mut pool = EnvPool::new(cfg.clone(), 1, 5).unwrap();
     let zeros = vec![0.0; ACTION_DIM];
     for _ in 0..10 {
@@ -723,17 +730,11 @@ fn curricula_wait_for_enough_episodes_and_their_state_round_trips() {
 
 #[test]
 fn sigma_schedule_follows_the_finished_episodes() {
-    let mut cfg = flat_task();
-    cfg.episode_length = 0.1; // 10 policy steps
-    cfg.reward.sigma_pos = 0.5;
-    cfg.reward.sigma_rot = 0.5;
-    cfg.reward.sigma_schedule = SigmaSchedule {
-        enabled: true,
-        // Every realistic error is below 100 m² and 10 rad; none below 1e-6.
-        pos: vec![[100.0, 0.3], [1e-6, 0.01]],
-        rot: vec![[10.0, 0.2], [1e-6, 0.01]],
-        smoothing: 0.5,
-    };
+    // Every realistic error is below 100 m² and 10 rad; none below 1e-6.
+    let cfg = scheduled_task(
+        vec![[100.0, 0.3], [1e-6, 0.01]],
+        vec![[10.0, 0.2], [1e-6, 0.01]],
+    );
     let mut pool = EnvPool::new(cfg.clone(), 2, 5).unwrap();
     let zeros = vec![0.0; 2 * ACTION_DIM];
     for _ in 0..9 {
