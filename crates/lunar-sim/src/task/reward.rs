@@ -193,7 +193,7 @@ impl RewardConfig {
 /// worse orientation. `e_pos2` is the squared position error (m²), `e_rot` the
 /// rotation error angle (rad).
 pub fn pose_reward(e_pos2: f32, e_rot: f32, sigma_pos: f32, sigma_rot: f32) -> f32 {
-    (-e_pos2 / sigma_pos).exp() * (-e_rot / sigma_rot).exp()
+    position_reward(e_pos2, sigma_pos) * (-e_rot / sigma_rot).exp()
 }
 
 /// The base gate g = σ(k (d_base − r)): 0 when the base is well inside r of the
