@@ -20,6 +20,14 @@ pub struct CatConfig {
     /// loses `penalty_weight · Σ_soft p_i·clip(c_i/c_max,i, 0, 1)`, the same normalised
     /// violations CaT would turn into δ. 0 (the default) adds no penalty.
     pub penalty_weight: f32,
+    /// Names of soft constraints that stay penalties (at `penalty_weight`) while CaT is on
+    /// for the others. Empty (the default): CaT for every soft constraint.
+    ///
+    /// Why: a soft termination also cuts the horizon, since GAE discounts by γ·(1 − δ). The
+    /// base speed and tilt limits are what walking and lunging break, so terminating on
+    /// them can teach a policy to stop walking where a penalty only taxes it
+    /// (models/TRAINING_LOG.md, section 13).
+    pub as_penalties: Vec<String>,
 }
 
 impl Default for CatConfig {
@@ -29,7 +37,35 @@ impl Default for CatConfig {
             tau: 0.95,
             curriculum_fraction: 0.6,
             penalty_weight: 0.0,
+            as_penalties: Vec::new(),
         }
+    }
+}
+
+impl CatConfig {
+    /// Every name in `as_penalties` must be a soft constraint of `specs`, listed once.
+    pub fn validate(&self, specs: &[ConstraintSpec]) -> Result<(), String> {
+        for (k, name) in self.as_penalties.iter().enumerate() {
+            match specs.iter().find(|s| &s.name == name) {
+                None => {
+                    let known: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
+                    return Err(format!(
+                        "cat.as_penalties: no constraint named {name:?} (known: {})",
+                        known.join(", ")
+                    ));
+                }
+                Some(s) if s.hard => {
+                    return Err(format!(
+                        "cat.as_penalties: {name:?} is a hard constraint; only soft ones can be penalties"
+                    ));
+                }
+                Some(_) if self.as_penalties[..k].contains(name) => {
+                    return Err(format!("cat.as_penalties: {name:?} is listed twice"));
+                }
+                Some(_) => {}
+            }
+        }
+        Ok(())
     }
 }
 
@@ -81,12 +117,20 @@ pub struct ConstraintManager {
     p_sum: Vec<f64>,
     samples: u64,
     penalties: Vec<f32>,
+    /// Per constraint: whether it terminates (δ) rather than taxes the reward.
+    terminates: Vec<bool>,
 }
 
 impl ConstraintManager {
-    /// A manager for these constraints (curriculum at iteration 0).
+    /// A manager for these constraints (curriculum at iteration 0). Names in
+    /// `cfg.as_penalties` that match no soft constraint are ignored here; the runner checks
+    /// them first with [`CatConfig::validate`].
     pub fn new(specs: Vec<ConstraintSpec>, cfg: CatConfig) -> Self {
         let k = specs.len();
+        let terminates = specs
+            .iter()
+            .map(|s| s.hard || (cfg.enabled && !cfg.as_penalties.contains(&s.name)))
+            .collect();
         let p_now = specs
             .iter()
             .map(|s| if s.hard { 1.0 } else { s.p_min })
@@ -101,6 +145,7 @@ impl ConstraintManager {
             p_sum: vec![0.0; k],
             samples: 0,
             penalties: Vec::new(),
+            terminates,
         }
     }
     /// The constraints.
@@ -140,6 +185,8 @@ impl ConstraintManager {
     pub fn compute(&mut self, violations: &[f32], delta: &mut [f32]) {
         let k = self.specs.len();
         let n = delta.len();
+        self.penalties.clear();
+        self.penalties.resize(n, 0.0);
         if k == 0 {
             delta.iter_mut().for_each(|d| *d = 0.0);
             return;
@@ -154,7 +201,6 @@ impl ConstraintManager {
             };
         }
         self.initialized = true;
-        self.penalties.resize(n, 0.0);
         for e in 0..n {
             let row = &violations[e * k..(e + 1) * k];
             let mut d = 0.0f32;
@@ -171,7 +217,7 @@ impl ConstraintManager {
                 };
                 self.viol_count[i] += violated as u64;
                 self.p_sum[i] += p as f64;
-                if self.specs[i].hard || self.cfg.enabled {
+                if self.terminates[i] {
                     d = d.max(p);
                 } else {
                     penalty += p;
@@ -183,8 +229,9 @@ impl ConstraintManager {
         self.samples += n as u64;
     }
 
-    /// Per env, the penalty of the last [`ConstraintManager::compute`] call (0 unless CaT is
-    /// off and `penalty_weight > 0`), to subtract from the reward.
+    /// Per env, the penalty of the last [`ConstraintManager::compute`] call, to subtract from
+    /// the reward: `penalty_weight` times the summed p of the soft constraints that do not
+    /// terminate (all of them with CaT off, those in `as_penalties` with it on).
     pub fn penalties(&self) -> &[f32] {
         &self.penalties
     }

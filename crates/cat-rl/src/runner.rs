@@ -241,6 +241,7 @@ impl<E: VecEnv> Runner<E> {
             }
         }
         let specs = env.constraints().to_vec();
+        cfg.cat.validate(&specs).map_err(RunnerError::Config)?;
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
         let net = ActorCriticConfig {
             obs_dim: d,
@@ -363,11 +364,7 @@ impl<E: VecEnv> Runner<E> {
                     return Err(nonfinite(format!("reward of env {e} at step {t} is {r}")));
                 }
                 let dl = self.delta[e];
-                let mut rc = if self.cfg.cat.enabled {
-                    (r * (1.0 - dl)).max(0.0)
-                } else {
-                    (r - self.cat.penalties()[e]) * (1.0 - dl)
-                };
+                let mut rc = (r - self.cat.penalties()[e]) * (1.0 - dl);
                 let (term, trunc) = (view.terminated[e], view.truncated[e]);
                 if trunc && !term {
                     // rsl_rl's time-out bootstrap, weighted by the survival probability 1 − δ.

@@ -131,6 +131,53 @@ fn penalty_baseline_by_hand() {
 }
 
 #[test]
+fn soft_constraints_listed_as_penalties_tax_while_the_others_terminate() {
+    // Three constraints: soft "a" (CaT), soft "b" (a penalty), hard "h".
+    let specs = vec![
+        ConstraintSpec::soft("a", 0.1, 0.9),
+        ConstraintSpec::soft("b", 0.2, 0.9),
+        ConstraintSpec::hard("h"),
+    ];
+    let cfg = CatConfig {
+        penalty_weight: 3.0,
+        as_penalties: vec!["b".into()],
+        ..CatConfig::default()
+    };
+    cfg.validate(&specs).unwrap();
+    let mut m = ConstraintManager::new(specs, cfg);
+    m.set_progress(0, 100);
+    let mut delta = [0.0f32; 3];
+    // c_max = (2, 4, 1). Env 0: δ = 0.1·(1/2) from "a", penalty 3·0.2·(4/4) from "b".
+    // Env 1: only "b" violated: δ = 0, penalty 3·0.2·(1/4). Env 2: "a" at its max and the
+    // hard one: δ = 1, no penalty.
+    m.compute(&[1.0, 4.0, 0.0, 0.0, 1.0, 0.0, 2.0, 0.0, 1.0], &mut delta);
+    close(&delta, &[0.05, 0.0, 1.0]);
+    close(m.penalties(), &[0.6, 0.15, 0.0]);
+}
+
+#[test]
+fn as_penalties_names_only_soft_constraints_once() {
+    let specs = specs();
+    let with = |names: &[&str]| CatConfig {
+        as_penalties: names.iter().map(|s| s.to_string()).collect(),
+        ..CatConfig::default()
+    };
+    assert!(with(&[]).validate(&specs).is_ok());
+    assert!(with(&[&specs[0].name]).validate(&specs).is_ok());
+    let unknown = with(&["nope"]).validate(&specs).unwrap_err();
+    assert!(
+        unknown.contains("no constraint named \"nope\""),
+        "{unknown}"
+    );
+    let hard = with(&[&specs[1].name]).validate(&specs).unwrap_err();
+    assert!(hard.contains("hard constraint"), "{hard}");
+    let twice = with(&[&specs[0].name, &specs[0].name])
+        .validate(&specs)
+        .unwrap_err();
+    assert!(twice.contains("twice"), "{twice}");
+}
+
+#[test]
 fn curriculum_schedule_values() {
     let s = ConstraintSpec::soft("c", 0.05, 0.9);
     let p = |it| curriculum_p(&s, it, 1000, 0.6);

@@ -9,8 +9,8 @@ use lunar_sim::task::constraint::{
     violations, ConstraintConfig, ConstraintInputs, JointLimits, CONSTRAINT_NAMES, NUM_CONSTRAINTS,
 };
 use lunar_sim::task::reward::{
-    action_rate_reward, approach_reward, base_gate, joint_power, pose_reward, position_reward,
-    power_reward, task_reward, GateForm, RewardConfig, SigmaSchedule,
+    action_rate_reward, approach_reward, base_gate, joint_power, orientation_reward, pose_reward,
+    position_reward, power_reward, task_reward, GateForm, RewardConfig, SigmaSchedule,
 };
 use lunar_sim::task::{TaskConfig, ACTION_DIM, OBS_DIM, OBS_LAYOUT};
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
@@ -177,6 +177,48 @@ fn position_term_reads_the_ee_error_at_the_scheduled_sigma() {
         close(terms.position, 2.0 * (-0.09f32 / 0.25).exp(), 1e-5),
         "{}",
         terms.position
+    );
+}
+
+#[test]
+fn orientation_term_by_hand() {
+    let cfg = RewardConfig::default();
+    assert_eq!(
+        (cfg.orientation_weight, cfg.orientation_sigma),
+        (0.0, 1.0),
+        "off by default: the paper has no such term"
+    );
+    // exp(-1.5/1) for a 1.5 rad error at σ = 1 rad, 1 on target.
+    assert!(close(orientation_reward(1.5, 1.0), 0.223_130_16, 1e-6));
+    assert_eq!(orientation_reward(0.0, 0.5), 1.0);
+    // Its slope at 1.5 rad, exp(-1.5)/1, is ten times that of r_rot at σ_rot = 0.3
+    // (exp(-5)/0.3): the wide kernel still pays for turning the wrist.
+    let slope = |f: &dyn Fn(f32) -> f32| (f(1.49) - f(1.51)) / 0.02;
+    let wide = slope(&|e| orientation_reward(e, 1.0));
+    let scheduled = slope(&|e| pose_reward(0.0, e, 0.1, 0.3));
+    assert!(close(wide / scheduled, 9.93, 0.05), "{wide} / {scheduled}");
+}
+
+#[test]
+fn orientation_term_reads_the_ee_error_whatever_the_position() {
+    let mut cfg = flat_task();
+    cfg.reward.orientation_weight = 2.0;
+    cfg.reward.orientation_sigma = 0.5;
+    let mut pool = EnvPool::new(cfg, 1, 3).unwrap();
+    let ee = pool.envs()[0].world().ee_pose();
+    // A target 1 m away, turned 0.7 rad: the term sees only the angle.
+    pool.envs_mut()[0].set_target(Pose::from_parts(
+        ee.translation + Vector::new(1.0, 0.0, 0.0),
+        ee.rotation * Rotation::from_rotation_y(0.7),
+    ));
+    let env = &pool.envs()[0];
+    let (pos, rot) = env.ee_errors();
+    assert!(close(rot, 0.7, 1e-4), "{pos} {rot}");
+    let terms = env.reward_terms(pool.shared(), pos, rot);
+    assert!(
+        close(terms.orientation, 2.0 * (-0.7f32 / 0.5).exp(), 1e-4),
+        "{}",
+        terms.orientation
     );
 }
 

@@ -21,8 +21,8 @@ use constraint::{
     violations, ConstraintConfig, ConstraintInputs, JointLimits, HARD, NUM_CONSTRAINTS,
 };
 use reward::{
-    action_rate_reward, approach_reward, joint_power, pose_reward, position_reward, power_reward,
-    task_reward, RewardConfig, RewardTerms,
+    action_rate_reward, approach_reward, joint_power, orientation_reward, pose_reward,
+    position_reward, power_reward, task_reward, RewardConfig, RewardTerms, REWARD_TERMS,
 };
 
 /// Number of actions: one position offset per joint.
@@ -217,7 +217,7 @@ pub struct EpisodeInfo {
     /// Policy steps taken.
     pub length: usize,
     /// Sum of each reward term, in [`reward::REWARD_TERMS`] order.
-    pub reward_sums: [f32; 7],
+    pub reward_sums: [f32; REWARD_TERMS.len()],
     /// Steps with each constraint violated (c > 0).
     pub violation_steps: [u32; NUM_CONSTRAINTS],
     /// End-effector position error at the last step, m.
@@ -581,6 +581,7 @@ impl Env {
                 ),
             approach: cfg.approach_weight * approach_reward(speed_towards, d_base, cfg),
             position: cfg.position_weight * position_reward(e_pos2, cfg.sigma_pos),
+            orientation: cfg.orientation_weight * orientation_reward(e_rot, cfg.orientation_sigma),
         }
     }
 

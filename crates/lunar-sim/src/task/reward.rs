@@ -60,6 +60,13 @@ pub struct RewardConfig {
     /// Weight of the additive position term exp(−e_pos/σ_pos) (0 = off, the
     /// paper's set of terms).
     pub position_weight: f32,
+    /// Weight of the additive orientation term exp(−e_rot/orientation_sigma) (0 = off,
+    /// the paper's set of terms).
+    pub orientation_weight: f32,
+    /// Kernel width of the orientation term, rad. Fixed, not scheduled: the term is there
+    /// to pay for turning the wrist while the error is still large, which the scheduled
+    /// σ_rot does not once it has tightened.
+    pub orientation_sigma: f32,
     /// Stepwise tightening of σ_pos and σ_rot as the final errors fall.
     pub sigma_schedule: SigmaSchedule,
 }
@@ -143,6 +150,8 @@ impl Default for RewardConfig {
             approach_weight: 0.0,
             approach_speed: 0.2,
             position_weight: 0.0,
+            orientation_weight: 0.0,
+            orientation_sigma: 1.0,
             sigma_schedule: SigmaSchedule::default(),
         }
     }
@@ -159,6 +168,7 @@ impl RewardConfig {
             ("power_arm_scale", self.power_arm_scale),
             ("action_rate_scale", self.action_rate_scale),
             ("approach_speed", self.approach_speed),
+            ("orientation_sigma", self.orientation_sigma),
         ];
         check_bounded_below("reward", &positive, 0.0, false)?;
         let weights = [
@@ -169,6 +179,7 @@ impl RewardConfig {
             ("action_rate_arm_weight", self.action_rate_arm_weight),
             ("approach_weight", self.approach_weight),
             ("position_weight", self.position_weight),
+            ("orientation_weight", self.orientation_weight),
             ("base_radius", self.base_radius),
             ("gate_steepness", self.gate_steepness),
         ];
@@ -240,6 +251,18 @@ pub fn position_reward(e_pos2: f32, sigma_pos: f32) -> f32 {
     (-e_pos2 / sigma_pos).exp()
 }
 
+/// The orientation term (before its weight): exp(−e_rot/sigma), with `e_rot` the
+/// rotation error angle (rad) and `sigma` a fixed width (rad).
+///
+/// Why: every policy that learnt to reach ended 44–101° off in orientation, because
+/// r_rot = exp(−e_rot/σ_rot) at the scheduled σ_rot (0.3–0.4 rad) and a 1.5 rad error is
+/// about 0.02, so r_pos · r_rot pays almost nothing for turning the wrist. A wide fixed
+/// kernel keeps a slope at large errors. Off by default: the paper's reward has no such
+/// term (TRAINING_LOG.md, section 14).
+pub fn orientation_reward(e_rot: f32, sigma: f32) -> f32 {
+    (-e_rot / sigma).exp()
+}
+
 /// Mechanical power Σ|q̇ᵢ·τᵢ| over a group of joints, W.
 pub fn joint_power(qd: &[f32], tau: &[f32]) -> f32 {
     qd.iter().zip(tau).map(|(v, t)| (v * t).abs()).sum()
@@ -262,7 +285,7 @@ pub fn action_rate_reward(action: &[f32], previous: &[f32], scale: f32) -> f32 {
 }
 
 /// Names of the reward terms, in the order of [`RewardTerms::as_array`].
-pub const REWARD_TERMS: [&str; 7] = [
+pub const REWARD_TERMS: [&str; 8] = [
     "pose",
     "power_legs",
     "power_arm",
@@ -270,6 +293,7 @@ pub const REWARD_TERMS: [&str; 7] = [
     "action_rate_arm",
     "approach",
     "position",
+    "orientation",
 ];
 
 /// One step's weighted reward terms; their sum is the step reward.
@@ -289,11 +313,13 @@ pub struct RewardTerms {
     pub approach: f32,
     /// Weighted additive position term.
     pub position: f32,
+    /// Weighted additive orientation term.
+    pub orientation: f32,
 }
 
 impl RewardTerms {
     /// The terms in [`REWARD_TERMS`] order.
-    pub fn as_array(&self) -> [f32; 7] {
+    pub fn as_array(&self) -> [f32; REWARD_TERMS.len()] {
         [
             self.pose,
             self.power_legs,
@@ -302,6 +328,7 @@ impl RewardTerms {
             self.action_rate_arm,
             self.approach,
             self.position,
+            self.orientation,
         ]
     }
 
