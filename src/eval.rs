@@ -91,6 +91,13 @@ pub struct EpisodeRecord {
     pub orientation_error_deg: f32,
     /// Horizontal distance of the target from the spawn point, m.
     pub target_distance_m: f32,
+    /// Direction of the target from the spawn point against the spawn heading, degrees
+    /// (0 ahead, 90 to the left, ±180 behind).
+    pub target_bearing_deg: f32,
+    /// How far the base turned over the episode, degrees in [−180, 180]: the target
+    /// orientation is set at the spawn heading, so a turn the arm does not make up shows
+    /// in the orientation error.
+    pub heading_change_deg: f32,
     /// Policy steps of the episode.
     pub length: usize,
     /// Ended by a hard constraint before the time limit.
@@ -108,6 +115,8 @@ impl From<&EpisodeInfo> for EpisodeRecord {
             position_error_m: e.final_position_error,
             orientation_error_deg: e.final_orientation_error.to_degrees(),
             target_distance_m: e.target_distance,
+            target_bearing_deg: e.target_bearing.to_degrees(),
+            heading_change_deg: e.final_heading_change.to_degrees(),
             length: e.length,
             terminated: e.terminated,
             mean_joint_power_w: (e.power_sums[0] + e.power_sums[1]) / steps,
@@ -458,6 +467,18 @@ impl EvalReport {
             &dist,
             &pos_cm,
         )?;
+        let turn: Vec<f64> = eps
+            .iter()
+            .map(|e| e.heading_change_deg.abs() as f64)
+            .collect();
+        plots::scatter(
+            &dir.join(FIGURES[4].0),
+            "orientation error against how far the base turned",
+            "|heading change| over the episode (deg)",
+            "orientation error (deg)",
+            &turn,
+            &rot,
+        )?;
         let bars: Vec<(String, f64, bool)> = s
             .violation_time
             .iter()
@@ -473,7 +494,7 @@ impl EvalReport {
 }
 
 /// The report's figures: file name and what it shows.
-pub const FIGURES: [(&str, &str); 4] = [
+pub const FIGURES: [(&str, &str); 5] = [
     ("position_error_hist.png", "position error histogram"),
     ("orientation_error_hist.png", "orientation error histogram"),
     (
@@ -481,6 +502,10 @@ pub const FIGURES: [(&str, &str); 4] = [
         "position error against target distance",
     ),
     ("violation_time.png", "time in violation per constraint"),
+    (
+        "orientation_vs_turn.png",
+        "orientation error against the base's turn",
+    ),
 ];
 
 fn on_off(b: bool) -> &'static str {
@@ -519,6 +544,8 @@ mod tests {
             position_error_m: pos,
             orientation_error_deg: rot,
             target_distance_m: 1.0,
+            target_bearing_deg: 0.0,
+            heading_change_deg: 0.0,
             length: len,
             terminated: viol[8] > 0,
             mean_joint_power_w: 10.0,

@@ -12,7 +12,7 @@ use lunar_sim::task::reward::{
     action_rate_reward, approach_reward, base_gate, joint_power, orientation_reward, pose_reward,
     position_reward, power_reward, task_reward, GateForm, RewardConfig, SigmaSchedule,
 };
-use lunar_sim::task::{TaskConfig, ACTION_DIM, OBS_DIM, OBS_LAYOUT};
+use lunar_sim::task::{wrap_angle, TaskConfig, ACTION_DIM, OBS_DIM, OBS_LAYOUT};
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
 use rapier3d::prelude::*;
 
@@ -220,6 +220,39 @@ fn orientation_term_reads_the_ee_error_whatever_the_position() {
         "{}",
         terms.orientation
     );
+}
+
+#[test]
+fn wrap_angle_by_hand() {
+    use std::f32::consts::PI;
+    assert!(close(wrap_angle(1.5 * PI), -0.5 * PI, 1e-6));
+    assert!(close(wrap_angle(-1.5 * PI), 0.5 * PI, 1e-6));
+    assert!(close(wrap_angle(0.3), 0.3, 1e-7));
+    assert!(close(wrap_angle(0.3 + 4.0 * PI), 0.3, 1e-5));
+}
+
+#[test]
+fn episodes_record_the_target_bearing_and_the_turn() {
+    let mut pool = EnvPool::new(flat_task(), 4, 11).unwrap();
+    pool.reset();
+    for env in pool.envs() {
+        // The bearing, by hand from the spawn pose and the target.
+        let base = env.world().base_pose();
+        let t = env.target().translation - base.translation;
+        let yaw = lunar_sim::world::heading(base.rotation);
+        let expected = wrap_angle(t.y.atan2(t.x) - yaw);
+        let got = env.episode().target_bearing;
+        assert!(close(got, expected, 1e-4), "{got} vs {expected}");
+    }
+    // Standing still on flat ground, the base hardly turns.
+    let zero = vec![0.0; 4 * ACTION_DIM];
+    for _ in 0..20 {
+        pool.step(&zero).unwrap();
+    }
+    for env in pool.envs() {
+        let turn = env.episode().final_heading_change;
+        assert!(turn.abs() < 0.05, "turned {turn} rad standing still");
+    }
 }
 
 #[test]

@@ -230,6 +230,13 @@ pub struct EpisodeInfo {
     pub truncated: bool,
     /// Horizontal distance of the target from the spawn point, m.
     pub target_distance: f32,
+    /// Direction of the target from the spawn point, relative to the spawn heading,
+    /// rad in [−π, π] (0 straight ahead, positive to the left).
+    pub target_bearing: f32,
+    /// Base yaw at the last step minus the spawn yaw, rad in [−π, π]. Why: the target
+    /// orientation is fixed at the spawn heading, so a base that turns towards a target
+    /// turns the EE away from it unless the arm makes up the turn.
+    pub final_heading_change: f32,
     /// Sum over the policy steps of the mechanical power Σ|q̇·τ| of the legs and of
     /// the arm at the end of each step, W (divide by `length` for the mean power).
     pub power_sums: [f32; 2],
@@ -255,6 +262,8 @@ pub struct Env {
     rng: ChaCha8Rng,
     target: Pose,
     spawn_xy: [f32; 2],
+    /// Base yaw at reset, rad.
+    spawn_yaw: f32,
     delay: usize,
     /// Ring of the last PD targets, one per physics step (index = step mod len).
     history: Vec<[f32; NUM_JOINTS]>,
@@ -291,6 +300,7 @@ impl Env {
             rng: ChaCha8Rng::seed_from_u64(seed),
             target: Pose::IDENTITY,
             spawn_xy: [0.0; 2],
+            spawn_yaw: 0.0,
             delay: 0,
             history: vec![[0.0; NUM_JOINTS]; len],
             physics_step: 0,
@@ -383,6 +393,7 @@ impl Env {
             .scale_link_masses(&shared.quadruped_links, self.mass_scale);
         self.world.set_foot_friction(self.foot_friction);
         self.spawn_xy = [x, y];
+        self.spawn_yaw = yaw;
         self.target = sample_target(
             &mut self.rng,
             &cfg.command,
@@ -399,6 +410,7 @@ impl Env {
         let t = self.target.translation;
         self.episode = EpisodeInfo {
             target_distance: ((t.x - x).powi(2) + (t.y - y).powi(2)).sqrt(),
+            target_bearing: wrap_angle((t.y - y).atan2(t.x - x) - yaw),
             ..EpisodeInfo::default()
         };
     }
@@ -479,6 +491,7 @@ impl Env {
         e.power_sums[1] += joint_power(&qd[NUM_LEG_JOINTS..], &tau[NUM_LEG_JOINTS..]);
         self.episode.final_position_error = pos_err;
         self.episode.final_orientation_error = rot_err;
+        self.episode.final_heading_change = wrap_angle(heading(pose.rotation) - self.spawn_yaw);
         self.episode.terminated = terminated;
         self.episode.truncated = truncated;
         let every = cfg.resample_steps();
@@ -668,4 +681,10 @@ pub(crate) fn check_bounded_below(
 pub fn roll_pitch(r: Rotation) -> (f32, f32) {
     let (_, pitch, roll) = r.to_euler(rapier3d::glamx::EulerRot::ZYX);
     (roll, pitch)
+}
+
+/// `angle` wrapped into [−π, π], rad.
+pub fn wrap_angle(angle: f32) -> f32 {
+    use std::f32::consts::{PI, TAU};
+    (angle + PI).rem_euclid(TAU) - PI
 }
