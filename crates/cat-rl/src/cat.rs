@@ -23,10 +23,10 @@ pub struct CatConfig {
     /// Names of soft constraints that stay penalties (at `penalty_weight`) while CaT is on
     /// for the others. Empty (the default): CaT for every soft constraint.
     ///
-    /// Why: a soft termination also cuts the horizon, since GAE discounts by γ·(1 − δ). The
-    /// base speed and tilt limits are what walking and lunging break, so terminating on
-    /// them can teach a policy to stop walking where a penalty only taxes it
-    /// (models/TRAINING_LOG.md, section 13).
+    /// Why: a soft termination also cuts the horizon, since GAE discounts by γ·(1 − δ), and
+    /// the base speed and tilt limits are what walking breaks. Measured with those two as
+    /// penalties, the policy still stopped walking to far targets (models/TRAINING_LOG.md,
+    /// section 14); the switch stays for other splits.
     pub as_penalties: Vec<String>,
 }
 
