@@ -154,25 +154,40 @@ fn position_term_by_hand() {
     assert!(pose_reward(0.04, 0.5, 0.25, 0.05) < 1e-4);
 }
 
+/// One env of `cfg` with its target set `offset` (m, world frame) from the EE and turned
+/// by `turn` in the EE frame: its position error (m), orientation error (rad) and reward
+/// terms.
+fn terms_for_target_offset(
+    cfg: TaskConfig,
+    offset: Vector,
+    turn: Rotation,
+) -> (f32, f32, lunar_sim::task::reward::RewardTerms) {
+    let mut pool = EnvPool::new(cfg, 1, 3).unwrap();
+    let ee = pool.envs()[0].world().ee_pose();
+    pool.envs_mut()[0].set_target(Pose::from_parts(
+        ee.translation + offset,
+        ee.rotation * turn,
+    ));
+    let env = &pool.envs()[0];
+    let (pos, rot) = env.ee_errors();
+    (pos, rot, env.reward_terms(pool.shared(), pos, rot))
+}
+
 #[test]
 fn position_term_reads_the_ee_error_at_the_scheduled_sigma() {
     let mut cfg = flat_task();
     cfg.reward.position_weight = 2.0;
     cfg.reward.sigma_pos = 0.25;
-    let mut pool = EnvPool::new(cfg, 1, 3).unwrap();
-    let ee = pool.envs()[0].world().ee_pose();
     // A target 0.3 m above the EE, turned 1 rad: only the position counts.
-    pool.envs_mut()[0].set_target(Pose::from_parts(
-        ee.translation + Vector::new(0.0, 0.0, 0.3),
-        ee.rotation * Rotation::from_rotation_x(1.0),
-    ));
-    let env = &pool.envs()[0];
-    let (pos, rot) = env.ee_errors();
+    let (pos, rot, terms) = terms_for_target_offset(
+        cfg,
+        Vector::new(0.0, 0.0, 0.3),
+        Rotation::from_rotation_x(1.0),
+    );
     assert!(
         close(pos, 0.3, 1e-5) && close(rot, 1.0, 1e-4),
         "{pos} {rot}"
     );
-    let terms = env.reward_terms(pool.shared(), pos, rot);
     assert!(
         close(terms.position, 2.0 * (-0.09f32 / 0.25).exp(), 1e-5),
         "{}",
@@ -204,17 +219,13 @@ fn orientation_term_reads_the_ee_error_whatever_the_position() {
     let mut cfg = flat_task();
     cfg.reward.orientation_weight = 2.0;
     cfg.reward.orientation_sigma = 0.5;
-    let mut pool = EnvPool::new(cfg, 1, 3).unwrap();
-    let ee = pool.envs()[0].world().ee_pose();
     // A target 1 m away, turned 0.7 rad: the term sees only the angle.
-    pool.envs_mut()[0].set_target(Pose::from_parts(
-        ee.translation + Vector::new(1.0, 0.0, 0.0),
-        ee.rotation * Rotation::from_rotation_y(0.7),
-    ));
-    let env = &pool.envs()[0];
-    let (pos, rot) = env.ee_errors();
+    let (pos, rot, terms) = terms_for_target_offset(
+        cfg,
+        Vector::new(1.0, 0.0, 0.0),
+        Rotation::from_rotation_y(0.7),
+    );
     assert!(close(rot, 0.7, 1e-4), "{pos} {rot}");
-    let terms = env.reward_terms(pool.shared(), pos, rot);
     assert!(
         close(terms.orientation, 2.0 * (-0.7f32 / 0.5).exp(), 1e-4),
         "{}",
@@ -244,14 +255,21 @@ fn episodes_record_the_target_bearing_and_the_turn() {
         let got = env.episode().target_bearing;
         assert!(close(got, expected, 1e-4), "{got} vs {expected}");
     }
-    // Standing still on flat ground, the base hardly turns.
+    // Env 0 is put back down turned 0.6 rad to the left of its spawn heading; the others
+    // stand still on flat ground and hardly turn.
+    let world = pool.envs_mut()[0].world_mut();
+    let base = world.base_pose();
+    let yaw = lunar_sim::world::heading(base.rotation);
+    let state = world.default_state(base.translation.x, base.translation.y, yaw + 0.6);
+    world.reset(&state);
     let zero = vec![0.0; 4 * ACTION_DIM];
     for _ in 0..20 {
         pool.step(&zero).unwrap();
     }
-    for env in pool.envs() {
+    for (k, env) in pool.envs().iter().enumerate() {
         let turn = env.episode().final_heading_change;
-        assert!(turn.abs() < 0.05, "turned {turn} rad standing still");
+        let expected = if k == 0 { 0.6 } else { 0.0 };
+        assert!(close(turn, expected, 0.05), "env {k} turned {turn} rad");
     }
 }
 
