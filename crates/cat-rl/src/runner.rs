@@ -36,6 +36,12 @@ pub struct TrainConfig {
     pub critic_hidden: Vec<usize>,
     /// Initial action std σ₀.
     pub init_std: f64,
+    /// Upper bounds on the action std σ: empty for none, one value for every action, or one
+    /// per action. Applied before each rollout and after each update, so that a resumed run
+    /// takes a new bound at once. Why: a penalty run's arm noise alone breaks the arm's
+    /// torque limit (σ 0.8 × 0.5 rad × kp 20 ≫ 1.2 N·m), so CaT resumed from it cannot see
+    /// a policy that keeps the limit (models/TRAINING_LOG.md, section 15).
+    pub max_std: Vec<f64>,
     /// Normalise observations with running statistics.
     pub obs_normalization: bool,
     /// Clip of the normalised observations.
@@ -59,6 +65,7 @@ impl Default for TrainConfig {
             actor_hidden: vec![512, 256, 128],
             critic_hidden: vec![512, 256, 128],
             init_std: 1.0,
+            max_std: Vec::new(),
             obs_normalization: true,
             obs_clip: 5.0,
             ppo: PpoConfig::default(),
@@ -226,6 +233,15 @@ impl<E: VecEnv> Runner<E> {
         {
             return bad("init_std, learning_rate and obs_clip must be > 0".into());
         }
+        if !(cfg.max_std.len() <= 1 || cfg.max_std.len() == a) {
+            return bad(format!(
+                "max_std has {} values; give none, one, or one per action ({a})",
+                cfg.max_std.len()
+            ));
+        }
+        if !cfg.max_std.iter().all(|&m| positive(m)) {
+            return bad("max_std values must be > 0".into());
+        }
         if !(0.0..=1.0).contains(&cfg.ppo.gamma) || !(0.0..=1.0).contains(&cfg.ppo.lam) {
             return bad("gamma and lam must be in [0, 1]".into());
         }
@@ -293,6 +309,20 @@ impl<E: VecEnv> Runner<E> {
         &self.storage
     }
 
+    /// Clamps the log-std to `ln max_std` (per action, or one bound for all).
+    fn bound_std(&mut self) {
+        let bounds = &self.cfg.max_std;
+        if bounds.is_empty() {
+            return;
+        }
+        let start = self.ac.log_std_offset();
+        let a = self.env.action_dim();
+        for (d, l) in self.ac.params[start..start + a].iter_mut().enumerate() {
+            let cap = (bounds[d.min(bounds.len() - 1)].ln()) as f32;
+            *l = l.min(cap);
+        }
+    }
+
     fn normalize_obs(&mut self, update: bool) {
         let obs = self.env.observations();
         if self.cfg.obs_normalization {
@@ -321,6 +351,7 @@ impl<E: VecEnv> Runner<E> {
         let k = self.cat.specs().len();
         let gamma = self.cfg.ppo.gamma as f32;
         self.cat.set_progress(it, self.cfg.max_iterations);
+        self.bound_std();
         self.storage.log_std.copy_from_slice(self.ac.log_std());
         let sigma: Vec<f32> = self.ac.log_std().iter().map(|l| l.exp()).collect();
         let (mut env_s, mut policy_s) = (0.0, 0.0);
@@ -396,6 +427,7 @@ impl<E: VecEnv> Runner<E> {
             .ppo
             .update(&mut self.ac, &self.storage, &mut self.rng)
             .map_err(|e| nonfinite(e.0))?;
+        self.bound_std();
         let update_s = tu.elapsed().as_secs_f64();
         self.total_env_steps += (n * self.cfg.num_steps_per_env) as u64;
         self.iteration += 1;

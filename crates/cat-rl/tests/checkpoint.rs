@@ -191,3 +191,49 @@ fn train_config_defaults_are_the_papers_and_fill_missing_fields() {
     let back: TrainConfig = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
     assert_eq!(back, c);
 }
+
+#[test]
+fn max_std_bounds_the_action_noise_from_the_first_rollout() {
+    // One bound per action: the first action is held at σ 0.25, the second bound (2.0)
+    // is above σ₀ = 1 and leaves it alone.
+    let mut r = Runner::new(
+        PointMass::new(16, false),
+        TrainConfig {
+            max_std: vec![0.25, 2.0],
+            ..cfg(3)
+        },
+    )
+    .unwrap();
+    r.step_iteration().unwrap();
+    assert_eq!(r.storage().log_std, vec![0.25f64.ln() as f32, 0.0]);
+    for _ in 0..3 {
+        r.step_iteration().unwrap();
+        assert!(r.ac.log_std()[0] <= 0.25f64.ln() as f32);
+    }
+    // A second dimension left free has moved away from σ₀ under the updates.
+    assert_ne!(r.ac.log_std()[1], 0.0);
+    // One bound for every action.
+    let mut r = Runner::new(
+        PointMass::new(16, false),
+        TrainConfig {
+            max_std: vec![0.5],
+            ..cfg(3)
+        },
+    )
+    .unwrap();
+    r.step_iteration().unwrap();
+    assert_eq!(r.storage().log_std, vec![0.5f64.ln() as f32; 2]);
+    // Wrong length or a bound ≤ 0: a clear config error.
+    for bad in [vec![0.5, 0.5, 0.5], vec![0.0]] {
+        let e = Runner::new(
+            PointMass::new(16, false),
+            TrainConfig {
+                max_std: bad,
+                ..cfg(3)
+            },
+        )
+        .err()
+        .unwrap();
+        assert!(e.to_string().contains("max_std"), "{e}");
+    }
+}
