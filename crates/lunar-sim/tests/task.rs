@@ -408,6 +408,35 @@ fn each_constraint_is_zero_when_satisfied_and_measures_its_excess() {
     }
 }
 
+#[test]
+fn relative_joint_limits_measure_each_joint_against_its_own_limit() {
+    // Joint 0 has a nominal torque of 16 N·m (0.8 × 20) and a speed limit of 10 rad/s;
+    // joint 17 a nominal torque of 1.2 N·m (0.8 × 1.5) and 2 rad/s.
+    let mut effort = [20.0; NUM_JOINTS];
+    effort[17] = 1.5;
+    let mut speed = [10.0; NUM_JOINTS];
+    speed[17] = 2.0;
+    let ranges = [[-1.0, 1.0]; NUM_JOINTS];
+    let absolute = ConstraintConfig::default();
+    let relative = ConstraintConfig {
+        relative_joint_limits: true,
+        ..absolute.clone()
+    };
+    let limits = JointLimits::new(&ranges, &speed, &effort, &absolute);
+    let mut s = nominal();
+    s.tau[0] = 17.0; // 1 N·m over, 1/16 of its nominal
+    s.tau[17] = -1.5; // 0.3 N·m over, 1/4 of its nominal
+    s.qd[0] = 11.0; // 1 rad/s over, 1/10 of its limit
+    s.qd[17] = 2.5; // 0.5 rad/s over, 1/4 of its limit
+    let c = violations(&s, &limits, &absolute, 28.0);
+    assert!(close(c[1], 1.0, 1e-6) && close(c[2], 1.0, 1e-6), "{c:?}");
+    let c = violations(&s, &limits, &relative, 28.0);
+    assert!(close(c[1], 0.25, 1e-6) && close(c[2], 0.25, 1e-6), "{c:?}");
+    // Within the limits both read 0.
+    let c = violations(&nominal(), &limits, &relative, 28.0);
+    assert_eq!(c, [0.0; NUM_CONSTRAINTS]);
+}
+
 fn pool(cfg: TaskConfig, n: usize) -> EnvPool {
     EnvPool::new(cfg, n, 1).expect("pool builds")
 }

@@ -70,6 +70,13 @@ pub struct ConstraintConfig {
     pub max_height: f32,
     /// Maximum foot impact force over the physics substeps, as a multiple of the weight.
     pub max_foot_force: f32,
+    /// Measure the joint speed and torque violations as fractions of each joint's own limit
+    /// ((|x| − l)/l) instead of in rad/s and N·m. Why: the worst joint sets c, and the torque
+    /// is clipped at the effort limit, so in N·m the wrist-rotate servo (1.5 N·m, nominal
+    /// 1.2) can exceed nominal by 0.3 at most while a calf can by 9: CaT's c/c_max scaling
+    /// then hardly sees the wrist (models/TRAINING_LOG.md, section 15). Whether a step is in
+    /// violation does not change, so the eval's violation times do not either.
+    pub relative_joint_limits: bool,
 }
 
 impl Default for ConstraintConfig {
@@ -84,6 +91,7 @@ impl Default for ConstraintConfig {
             min_height: 0.12,
             max_height: 0.6,
             max_foot_force: 10.0,
+            relative_joint_limits: false,
         }
     }
 }
@@ -185,8 +193,24 @@ pub fn violations(
             .zip(&limits.soft_range)
             .map(|(q, [lo, hi])| (lo - q).max(q - hi)),
     );
-    let joint_velocity = worst(s.qd.iter().zip(&limits.velocity).map(|(v, l)| v.abs() - l));
-    let joint_torque = worst(s.tau.iter().zip(&limits.torque).map(|(t, l)| t.abs() - l));
+    let excess = |x: f32, l: f32| {
+        if cfg.relative_joint_limits {
+            (x.abs() - l) / l
+        } else {
+            x.abs() - l
+        }
+    };
+    let joint_velocity = worst(
+        s.qd.iter()
+            .zip(&limits.velocity)
+            .map(|(&v, &l)| excess(v, l)),
+    );
+    let joint_torque = worst(
+        s.tau
+            .iter()
+            .zip(&limits.torque)
+            .map(|(&t, &l)| excess(t, l)),
+    );
     let [vx, vy, vz] = s.base_linvel;
     let speed = (vx * vx + vy * vy + vz * vz).sqrt();
     let tilt = s.roll_pitch[0].abs().max(s.roll_pitch[1].abs());
