@@ -39,8 +39,9 @@ pub struct TrainConfig {
     /// Upper bounds on the action std σ: empty for none, one value for every action, or one
     /// per action. Applied before each rollout and after each update, so that a resumed run
     /// takes a new bound at once. Why: a penalty run's arm noise alone breaks the arm's
-    /// torque limit (σ 0.8 × 0.5 rad × kp 20 ≫ 1.2 N·m), so CaT resumed from it cannot see
-    /// a policy that keeps the limit (models/TRAINING_LOG.md, section 15).
+    /// torque limit (σ 0.8 × 0.5 rad × kp 20 ≫ 1.2 N·m), whatever its mean does. Bounding it
+    /// did not clean the arm on its own, as the mean chatters too (models/TRAINING_LOG.md,
+    /// section 15).
     pub max_std: Vec<f64>,
     /// Normalise observations with running statistics.
     pub obs_normalization: bool,
