@@ -15,15 +15,7 @@ import tomllib
 
 import lunar_cat
 import numpy as np
-
-JOINTS = [f"{leg}_{part}" for leg in ("FL", "FR", "RL", "RR") for part in ("hip", "thigh", "calf")] + [
-    "waist",
-    "shoulder",
-    "elbow",
-    "forearm_roll",
-    "wrist_angle",
-    "wrist_rotate",
-]
+from lunar_cat.onnx_export import JOINT_NAMES
 
 
 def main() -> None:
@@ -68,10 +60,10 @@ def main() -> None:
         env_viol += (info["violations"] > 0).sum(0)
     n = a.envs * a.steps
     print(f"{a.policy}: {a.envs} envs x {a.steps} steps, observation noise off")
-    print(f"{'joint':14s} {'tau>nominal %':>13s} {'speed>limit %':>13s} {'mean |a|':>9s} {'mean |da|':>9s}")
-    for j, name in enumerate(JOINTS):
+    print(f"{'joint':16s} {'tau>nominal %':>13s} {'speed>limit %':>13s} {'mean |a|':>9s} {'mean |da|':>9s}")
+    for j, name in enumerate(JOINT_NAMES):
         print(
-            f"{name:14s} {100 * over_tau[j] / n:13.1f} {100 * over_speed[j] / n:13.1f}"
+            f"{name:16s} {100 * over_tau[j] / n:13.1f} {100 * over_speed[j] / n:13.1f}"
             f" {mean_abs[j] / n:9.2f} {mean_jump[j] / (n - a.envs):9.3f}"
         )
     pairs = zip(lunar_cat.CONSTRAINT_NAMES, 100 * env_viol / n, strict=True)
