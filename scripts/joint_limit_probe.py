@@ -27,7 +27,12 @@ def main() -> None:
     a = ap.parse_args()
     pol = lunar_cat.Policy.load(a.policy)
     task = tomllib.loads(pol.task_config)
-    quiet = pol.task_config.replace("[noise]\nenabled = true", "[noise]\nenabled = false")
+    if task["noise"]["enabled"]:
+        quiet = pol.task_config.replace("[noise]\nenabled = true", "[noise]\nenabled = false")
+        if quiet == pol.task_config:
+            raise SystemExit(f"{a.policy}: could not switch the observation noise off in its task")
+    else:
+        quiet = pol.task_config
     env = lunar_cat.VecEnv(num_envs=a.envs, config=quiet, seed=a.seed)
     robot = task["world"]["robot"]
     effort = np.array(robot["effort_limit"])
