@@ -189,6 +189,16 @@ sigma_rot = 0.3
             unknown.contains("preset 'b'") && unknown.contains("bogus"),
             "{unknown}"
         );
+        // A misspelt key in the trainer's tables is an error too, not a silent default.
+        for table in ["train", "train.ppo", "train.ppo.adam", "train.cat"] {
+            let typo = err(&format!(
+                "[a]\nnum_envs = 1\n[a.{table}]\nreward_scal = 0.5\n"
+            ));
+            assert!(
+                typo.contains("preset 'a'") && typo.contains("reward_scal"),
+                "{table}: {typo}"
+            );
+        }
     }
 
     #[test]

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 /// CaT settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct CatConfig {
     /// Apply CaT to soft constraints. `false` gives plain PPO (soft violations only logged);
     /// hard constraints always give δ = 1.

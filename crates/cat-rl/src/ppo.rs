@@ -24,7 +24,7 @@ pub enum LrSchedule {
 
 /// PPO hyper-parameters; defaults are rsl_rl's (and the paper's).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct PpoConfig {
     /// Surrogate and value clip ε.
     pub clip_param: f64,

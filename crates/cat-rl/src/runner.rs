@@ -21,7 +21,7 @@ use std::time::Instant;
 
 /// Everything the runner needs; the defaults are the paper's (SPEC §6).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct TrainConfig {
     /// Seed of the ChaCha8 stream that initialises the networks, samples actions and shuffles
     /// minibatches, and of the env reset.
@@ -43,6 +43,14 @@ pub struct TrainConfig {
     /// did not clean the arm on its own, as the mean chatters too (models/TRAINING_LOG.md,
     /// section 15).
     pub max_std: Vec<f64>,
+    /// Factor on the reward that PPO sees (after CaT's penalties and 1 − δ), 1 by default.
+    /// Why: Isaac Lab multiplies every reward by the policy step (0.02 s at decimation 4),
+    /// and rsl_rl's defaults assume returns of that size. The value clip (±`clip_param`,
+    /// absolute) and the learning rate that the actor's KL sets are shared with the critic,
+    /// so unscaled returns of ~100 leave the critic far behind (value loss 100–700 in
+    /// models/TRAINING_LOG.md, section 16). The advantages are normalised per batch, so the
+    /// actor's gradient does not depend on it; the logged rewards and returns stay unscaled.
+    pub reward_scale: f64,
     /// Normalise observations with running statistics.
     pub obs_normalization: bool,
     /// Clip of the normalised observations.
@@ -67,6 +75,7 @@ impl Default for TrainConfig {
             critic_hidden: vec![512, 256, 128],
             init_std: 1.0,
             max_std: Vec::new(),
+            reward_scale: 1.0,
             obs_normalization: true,
             obs_clip: 5.0,
             ppo: PpoConfig::default(),
@@ -243,6 +252,12 @@ impl<E: VecEnv> Runner<E> {
         if !cfg.max_std.iter().all(|&m| positive(m)) {
             return bad("max_std values must be > 0".into());
         }
+        if !positive(cfg.reward_scale) || !cfg.reward_scale.is_finite() {
+            return bad(format!(
+                "reward_scale {} must be finite and > 0",
+                cfg.reward_scale
+            ));
+        }
         if !(0.0..=1.0).contains(&cfg.ppo.gamma) || !(0.0..=1.0).contains(&cfg.ppo.lam) {
             return bad("gamma and lam must be in [0, 1]".into());
         }
@@ -351,6 +366,7 @@ impl<E: VecEnv> Runner<E> {
         );
         let k = self.cat.specs().len();
         let gamma = self.cfg.ppo.gamma as f32;
+        let reward_scale = self.cfg.reward_scale as f32;
         self.cat.set_progress(it, self.cfg.max_iterations);
         self.bound_std();
         self.storage.log_std.copy_from_slice(self.ac.log_std());
@@ -396,7 +412,7 @@ impl<E: VecEnv> Runner<E> {
                     return Err(nonfinite(format!("reward of env {e} at step {t} is {r}")));
                 }
                 let dl = self.delta[e];
-                let mut rc = (r - self.cat.penalties()[e]) * (1.0 - dl);
+                let mut rc = reward_scale * (r - self.cat.penalties()[e]) * (1.0 - dl);
                 let (term, trunc) = (view.terminated[e], view.truncated[e]);
                 if trunc && !term {
                     // rsl_rl's time-out bootstrap, weighted by the survival probability 1 − δ.

@@ -237,3 +237,39 @@ fn max_std_bounds_the_action_noise_from_the_first_rollout() {
         assert!(e.to_string().contains("max_std"), "{e}");
     }
 }
+
+#[test]
+fn reward_scale_scales_what_ppo_sees_and_not_the_logged_reward() {
+    // 16 steps of 32-step episodes: no time-out in the first rollout, so every stored
+    // reward is the scaled one (a power of two keeps the f32 product exact).
+    let run = |reward_scale: f64| {
+        let mut r = Runner::new(
+            PointMass::new(16, true),
+            TrainConfig {
+                reward_scale,
+                ..cfg(3)
+            },
+        )
+        .unwrap();
+        let m = r.step_iteration().unwrap();
+        (r.storage().rewards.clone(), m.mean_reward)
+    };
+    let (plain, plain_logged) = run(1.0);
+    let (scaled, scaled_logged) = run(0.25);
+    assert!(plain.iter().any(|&x| x > 0.0));
+    let quarter: Vec<f32> = plain.iter().map(|x| 0.25 * x).collect();
+    assert_eq!(scaled, quarter);
+    assert_eq!(scaled_logged, plain_logged);
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let e = Runner::new(
+            PointMass::new(16, true),
+            TrainConfig {
+                reward_scale: bad,
+                ..cfg(3)
+            },
+        )
+        .err()
+        .unwrap();
+        assert!(e.to_string().contains("reward_scale"), "{e}");
+    }
+}

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 /// Adam hyper-parameters (learning rate is passed per step, because PPO adapts it).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct AdamConfig {
     /// First-moment decay β₁.
     pub beta1: f64,
