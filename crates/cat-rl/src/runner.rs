@@ -45,11 +45,11 @@ pub struct TrainConfig {
     pub max_std: Vec<f64>,
     /// Factor on the reward that PPO sees (after CaT's penalties and 1 − δ), 1 by default.
     /// Why: Isaac Lab multiplies every reward by the policy step (0.02 s at decimation 4),
-    /// and rsl_rl's defaults assume returns of that size. The value clip (±`clip_param`,
-    /// absolute) and the learning rate that the actor's KL sets are shared with the critic,
-    /// so unscaled returns of ~100 leave the critic far behind (value loss 100–700 in
-    /// models/TRAINING_LOG.md, section 16). The advantages are normalised per batch, so the
-    /// actor's gradient does not depend on it; the logged rewards and returns stay unscaled.
+    /// and rsl_rl's defaults assume returns of that size: the value clip (±`clip_param`) is
+    /// absolute, and the critic shares the learning rate that the actor's KL sets. The
+    /// advantages are normalised per batch, so the actor's gradient does not depend on it;
+    /// the logged rewards and returns stay unscaled. Measured at 0.02: the critic fits
+    /// better, the reach is no faster (models/TRAINING_LOG.md, section 16).
     pub reward_scale: f64,
     /// Normalise observations with running statistics.
     pub obs_normalization: bool,
