@@ -19,6 +19,14 @@ fn cfg(seed: u64) -> TrainConfig {
     }
 }
 
+/// The message of the error that `Runner::new` gives for `cfg` (it must refuse it).
+fn config_error(cfg: TrainConfig) -> String {
+    Runner::new(PointMass::new(16, true), cfg)
+        .err()
+        .expect("the runner accepted a bad config")
+        .to_string()
+}
+
 fn tmpdir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("catrl_{name}_{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
@@ -225,16 +233,11 @@ fn max_std_bounds_the_action_noise_from_the_first_rollout() {
     assert_eq!(r.storage().log_std, vec![0.5f64.ln() as f32; 2]);
     // Wrong length or a bound ≤ 0: a clear config error.
     for bad in [vec![0.5, 0.5, 0.5], vec![0.0]] {
-        let e = Runner::new(
-            PointMass::new(16, false),
-            TrainConfig {
-                max_std: bad,
-                ..cfg(3)
-            },
-        )
-        .err()
-        .unwrap();
-        assert!(e.to_string().contains("max_std"), "{e}");
+        let e = config_error(TrainConfig {
+            max_std: bad,
+            ..cfg(3)
+        });
+        assert!(e.contains("max_std"), "{e}");
     }
 }
 
@@ -261,15 +264,10 @@ fn reward_scale_scales_what_ppo_sees_and_not_the_logged_reward() {
     assert_eq!(scaled, quarter);
     assert_eq!(scaled_logged, plain_logged);
     for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-        let e = Runner::new(
-            PointMass::new(16, true),
-            TrainConfig {
-                reward_scale: bad,
-                ..cfg(3)
-            },
-        )
-        .err()
-        .unwrap();
-        assert!(e.to_string().contains("reward_scale"), "{e}");
+        let e = config_error(TrainConfig {
+            reward_scale: bad,
+            ..cfg(3)
+        });
+        assert!(e.contains("reward_scale"), "{e}");
     }
 }
