@@ -9,8 +9,9 @@ use lunar_sim::task::constraint::{
     violations, ConstraintConfig, ConstraintInputs, JointLimits, CONSTRAINT_NAMES, NUM_CONSTRAINTS,
 };
 use lunar_sim::task::reward::{
-    action_rate_reward, approach_reward, base_gate, joint_power, orientation_reward, pose_reward,
-    position_reward, power_reward, task_reward, GateForm, RewardConfig, SigmaSchedule,
+    action_rate_reward, approach_reward, base_gate, heading_reward, joint_power,
+    orientation_reward, pose_reward, position_reward, power_reward, task_reward, GateForm,
+    RewardConfig, SigmaSchedule,
 };
 use lunar_sim::task::{wrap_angle, TaskConfig, ACTION_DIM, OBS_DIM, OBS_LAYOUT};
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
@@ -231,6 +232,48 @@ fn orientation_term_reads_the_ee_error_whatever_the_position() {
         "{}",
         terms.orientation
     );
+}
+
+#[test]
+fn heading_term_by_hand() {
+    let cfg = RewardConfig::default();
+    assert_eq!(
+        (cfg.heading_weight, cfg.heading_sigma),
+        (0.0, 0.5),
+        "off by default: the paper has no such term"
+    );
+    // exp(-0.6/0.5) either side, 1 when facing the target orientation.
+    assert!(close(heading_reward(0.6, 0.5), 0.301_194_2, 1e-6));
+    assert_eq!(heading_reward(-0.6, 0.5), heading_reward(0.6, 0.5));
+    assert_eq!(heading_reward(0.0, 0.5), 1.0);
+}
+
+#[test]
+fn heading_term_reads_the_base_yaw_against_the_target_orientation() {
+    let mut cfg = flat_task();
+    cfg.reward.heading_weight = 2.0;
+    cfg.reward.heading_sigma = 0.5;
+    let mut pool = EnvPool::new(cfg, 1, 3).unwrap();
+    let ee = pool.envs()[0].world().ee_pose();
+    // The EE's own orientation, yawed 0.6 rad about the world's vertical and moved 1 m
+    // away: the base faces 0.6 rad short of it, whatever the position.
+    for (yaw, expected_error) in [(0.0, 0.0), (0.6, -0.6), (-2.5, 2.5)] {
+        pool.envs_mut()[0].set_target(Pose::from_parts(
+            ee.translation + Vector::new(1.0, 0.0, 0.0),
+            Rotation::from_rotation_z(yaw) * ee.rotation,
+        ));
+        let env = &pool.envs()[0];
+        let error = env.heading_error(pool.shared());
+        assert!(close(error, expected_error, 2e-3), "yaw {yaw}: {error}");
+        let (pos, rot) = env.ee_errors();
+        let terms = env.reward_terms(pool.shared(), pos, rot);
+        let by_hand = 2.0 * (-expected_error.abs() / 0.5).exp();
+        assert!(
+            close(terms.heading, by_hand, 5e-3),
+            "yaw {yaw}: {}",
+            terms.heading
+        );
+    }
 }
 
 #[test]

@@ -21,8 +21,9 @@ use constraint::{
     violations, ConstraintConfig, ConstraintInputs, JointLimits, HARD, NUM_CONSTRAINTS,
 };
 use reward::{
-    action_rate_reward, approach_reward, joint_power, orientation_reward, pose_reward,
-    position_reward, power_reward, task_reward, RewardConfig, RewardTerms, REWARD_TERMS,
+    action_rate_reward, approach_reward, heading_reward, joint_power, orientation_reward,
+    pose_reward, position_reward, power_reward, task_reward, RewardConfig, RewardTerms,
+    REWARD_TERMS,
 };
 
 /// Number of actions: one position offset per joint.
@@ -549,6 +550,14 @@ impl Env {
         )
     }
 
+    /// The base's yaw from the yaw that faces the target orientation, rad in [−π, π]:
+    /// the heading of target · ee_default⁻¹ (the spawn heading plus the yaw of the
+    /// sampled offset), so that facing it leaves the arm only the offset's roll and pitch.
+    pub fn heading_error(&self, shared: &TaskShared) -> f32 {
+        let facing = heading(self.target.rotation * shared.ee_default.inverse());
+        wrap_angle(heading(self.world.base_pose().rotation) - facing)
+    }
+
     /// The weighted reward terms for the current state, given its EE position
     /// error (m) and orientation error (rad) from [`Env::ee_errors`].
     pub fn reward_terms(&self, shared: &TaskShared, pos_err: f32, e_rot: f32) -> RewardTerms {
@@ -595,6 +604,8 @@ impl Env {
             approach: cfg.approach_weight * approach_reward(speed_towards, d_base, cfg),
             position: cfg.position_weight * position_reward(e_pos2, cfg.sigma_pos),
             orientation: cfg.orientation_weight * orientation_reward(e_rot, cfg.orientation_sigma),
+            heading: cfg.heading_weight
+                * heading_reward(self.heading_error(shared), cfg.heading_sigma),
         }
     }
 

@@ -67,6 +67,11 @@ pub struct RewardConfig {
     /// to pay for turning the wrist while the error is still large, which the scheduled
     /// σ_rot does not once it has tightened.
     pub orientation_sigma: f32,
+    /// Weight of the additive heading term exp(−|Δψ|/heading_sigma), Δψ the base's yaw
+    /// from the one that faces the target orientation (0 = off, the paper's set of terms).
+    pub heading_weight: f32,
+    /// Kernel width of the heading term, rad.
+    pub heading_sigma: f32,
     /// Stepwise tightening of σ_pos and σ_rot as the final errors fall.
     pub sigma_schedule: SigmaSchedule,
 }
@@ -152,6 +157,8 @@ impl Default for RewardConfig {
             position_weight: 0.0,
             orientation_weight: 0.0,
             orientation_sigma: 1.0,
+            heading_weight: 0.0,
+            heading_sigma: 0.5,
             sigma_schedule: SigmaSchedule::default(),
         }
     }
@@ -169,6 +176,7 @@ impl RewardConfig {
             ("action_rate_scale", self.action_rate_scale),
             ("approach_speed", self.approach_speed),
             ("orientation_sigma", self.orientation_sigma),
+            ("heading_sigma", self.heading_sigma),
         ];
         check_bounded_below("reward", &positive, 0.0, false)?;
         let weights = [
@@ -180,6 +188,7 @@ impl RewardConfig {
             ("approach_weight", self.approach_weight),
             ("position_weight", self.position_weight),
             ("orientation_weight", self.orientation_weight),
+            ("heading_weight", self.heading_weight),
             ("base_radius", self.base_radius),
             ("gate_steepness", self.gate_steepness),
         ];
@@ -263,6 +272,21 @@ pub fn orientation_reward(e_rot: f32, sigma: f32) -> f32 {
     (-e_rot / sigma).exp()
 }
 
+/// The heading term (before its weight): exp(−|Δψ|/sigma), with `heading_error` Δψ
+/// the base's yaw from the yaw that faces the target orientation (rad, wrapped to
+/// [−π, π]) and `sigma` a fixed width (rad).
+///
+/// Why: the target orientation is fixed at the spawn heading, and in the reaching
+/// policies the orientation error follows how far the base turned (correlation 0.74 in
+/// `hybrid-ff` at 3270; 110° for turns above 90°, 41° below 15°). Facing the target
+/// orientation is the posture from which the arm can reach with the wrist near its
+/// default, and the legs control the yaw directly, so this term is dense where r_rot
+/// is flat. Off by default: the paper's reward has no such term (TRAINING_LOG.md,
+/// section 17).
+pub fn heading_reward(heading_error: f32, sigma: f32) -> f32 {
+    (-heading_error.abs() / sigma).exp()
+}
+
 /// Mechanical power Σ|q̇ᵢ·τᵢ| over a group of joints, W.
 pub fn joint_power(qd: &[f32], tau: &[f32]) -> f32 {
     qd.iter().zip(tau).map(|(v, t)| (v * t).abs()).sum()
@@ -285,7 +309,7 @@ pub fn action_rate_reward(action: &[f32], previous: &[f32], scale: f32) -> f32 {
 }
 
 /// Names of the reward terms, in the order of [`RewardTerms::as_array`].
-pub const REWARD_TERMS: [&str; 8] = [
+pub const REWARD_TERMS: [&str; 9] = [
     "pose",
     "power_legs",
     "power_arm",
@@ -294,6 +318,7 @@ pub const REWARD_TERMS: [&str; 8] = [
     "approach",
     "position",
     "orientation",
+    "heading",
 ];
 
 /// One step's weighted reward terms; their sum is the step reward.
@@ -315,6 +340,8 @@ pub struct RewardTerms {
     pub position: f32,
     /// Weighted additive orientation term.
     pub orientation: f32,
+    /// Weighted additive heading term.
+    pub heading: f32,
 }
 
 impl RewardTerms {
@@ -329,6 +356,7 @@ impl RewardTerms {
             self.approach,
             self.position,
             self.orientation,
+            self.heading,
         ]
     }
 
