@@ -8,9 +8,13 @@ Needs the built package: `pip install ./py` (scripts/test.sh installs it into .v
 
 import _thread
 import json
+import shutil
 import struct
+import subprocess
+import sys
 import threading
 import time
+from pathlib import Path
 
 import lunar_cat
 import numpy as np
@@ -333,3 +337,43 @@ def test_evaluate_returns_the_report(smoke_run, tmp_path):
         lunar_cat.evaluate(tmp_path / "missing.safetensors", num_envs=4)
     with pytest.raises(ValueError, match="num_envs"):
         lunar_cat.evaluate(smoke_run["policy"], num_envs=0)
+
+
+def test_set_reward_sigmas_rewrites_only_the_kernel_widths_and_a_resume_uses_them(smoke_run, tmp_path):
+    script = Path(__file__).resolve().parents[2] / "scripts" / "set_reward_sigmas.py"
+    run = tmp_path / "run"
+    shutil.copytree(smoke_run["out"], run)
+    src = run / "checkpoint.safetensors"
+    before, meta_before = read_safetensors(src)
+    edited = tmp_path / "edited.safetensors"
+    subprocess.run([sys.executable, str(script), str(src), str(edited), "--sigma-rot", "0.77"], check=True)
+    after, meta_after = read_safetensors(edited)
+    assert meta_after == meta_before and after.keys() == before.keys()
+    expected = before["env.curriculum"].copy()
+    expected[1] = np.float32(0.77)  # [σ_pos, σ_rot, radius, average e², average angle, count]
+    np.testing.assert_array_equal(after["env.curriculum"], expected)
+    for name in before:
+        if name != "env.curriculum":
+            np.testing.assert_array_equal(after[name], before[name])
+    # A resumed run takes σ from the checkpoint, so the new width is the one it logs.
+    shutil.copy(edited, src)
+    done = smoke_run["iteration"] + 1
+    lunar_cat.train(preset="smoke", iterations=done + 1, out=run, resume=True)
+    last = (run / "metrics.csv").read_text().splitlines()
+    row = dict(zip(last[0].split(","), last[-1].split(","), strict=True))
+    assert float(row["sigma_rot"]) == pytest.approx(0.77)
+    assert float(row["sigma_pos"]) == pytest.approx(float(before["env.curriculum"][0]))
+    # A stripped policy has no curriculum state: a clear error, no file written.
+    bad = subprocess.run(
+        [
+            sys.executable,
+            str(script),
+            str(smoke_run["policy"]),
+            str(tmp_path / "x.safetensors"),
+            "--sigma-pos=0.1",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert bad.returncode != 0 and "env.curriculum" in bad.stderr
+    assert not (tmp_path / "x.safetensors").exists()
