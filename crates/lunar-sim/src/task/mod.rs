@@ -551,8 +551,8 @@ impl Env {
     }
 
     /// The base's yaw from the yaw that faces the target orientation, rad in [−π, π]:
-    /// the heading of target · ee_default⁻¹ (the spawn heading plus the yaw of the
-    /// sampled offset), so that facing it leaves the arm only the offset's roll and pitch.
+    /// the heading of target · ee_default⁻¹ (about the spawn heading plus the yaw of
+    /// the sampled offset), so that facing it leaves the arm only the offset's roll and pitch.
     pub fn heading_error(&self, shared: &TaskShared) -> f32 {
         let facing = heading(self.target.rotation * shared.ee_default.inverse());
         wrap_angle(heading(self.world.base_pose().rotation) - facing)

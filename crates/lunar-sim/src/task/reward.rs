@@ -279,10 +279,11 @@ pub fn orientation_reward(e_rot: f32, sigma: f32) -> f32 {
 /// Why: the target orientation is fixed at the spawn heading, and in the reaching
 /// policies the orientation error follows how far the base turned (correlation 0.74 in
 /// `hybrid-ff` at 3270; 110° for turns above 90°, 41° below 15°). Facing the target
-/// orientation is the posture from which the arm can reach with the wrist near its
-/// default, and the legs control the yaw directly, so this term is dense where r_rot
-/// is flat. Off by default: the paper's reward has no such term (TRAINING_LOG.md,
-/// section 17).
+/// orientation leaves the arm only the sampled roll and pitch to make up, and the legs
+/// set the yaw directly, so this term is dense where r_rot is flat. Measured (resumed
+/// from `hybrid-ff` at 3270 to 6000): the base turns less (35° against 44°) and the
+/// orientation error falls from 67° to 56°, for 2 cm of reach. Off by default: the
+/// paper's reward has no such term (TRAINING_LOG.md, section 17).
 pub fn heading_reward(heading_error: f32, sigma: f32) -> f32 {
     (-heading_error.abs() / sigma).exp()
 }
