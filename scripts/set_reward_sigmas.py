@@ -24,14 +24,14 @@ def set_sigmas(src: str, dst: str, sigma_pos: float | None, sigma_rot: float | N
     if t is None or t["dtype"] != "F32" or t["shape"] != [6]:
         raise SystemExit(f"{src}: no 6-value F32 `env.curriculum` tensor (a stripped policy?)")
     base = 8 + n + t["data_offsets"][0]
-    for index, value in ((SIGMA_POS, sigma_pos), (SIGMA_ROT, sigma_rot)):
+    for name, index, value in (("sigma_pos", SIGMA_POS, sigma_pos), ("sigma_rot", SIGMA_ROT, sigma_rot)):
         if value is None:
             continue
         if not value > 0:
             raise SystemExit(f"a kernel width must be positive, got {value}")
         old = struct.unpack_from("<f", data, base + 4 * index)[0]
         struct.pack_into("<f", data, base + 4 * index, value)
-        print(f"{['sigma_pos', 'sigma_rot'][index]}: {old:g} -> {value:g}")
+        print(f"{name}: {old:g} -> {value:g}")
     tmp = dst + ".tmp"
     with open(tmp, "wb") as f:
         f.write(data)
