@@ -24,7 +24,7 @@ use lunar_cat::policy_file::load_lunar_policy;
 use lunar_cat::presets::preset;
 use lunar_sim::config::{JOINT_NAMES, NUM_JOINTS, NUM_LEG_JOINTS};
 use lunar_sim::env::EnvPool;
-use lunar_sim::task::{TaskConfig, ACTION_DIM, OBS_DIM, OBS_LAYOUT};
+use lunar_sim::task::{TaskConfig, ACTION_DIM, OBS_LAYOUT};
 use lunar_sim::world::{RobotState, World};
 use rapier3d::prelude::Vector;
 
@@ -117,12 +117,13 @@ fn main() {
         let (mut policy, mut task) =
             load_lunar_policy(Path::new(&path), ENVS).unwrap_or_else(|e| panic!("{e}"));
         task.command.use_paper_protocol();
+        let obs_dim = task.obs_dim();
         let mut calls = 0;
         episode_errors(task, |obs| {
             calls += 1;
             if calls == SPREAD_STEP {
                 for (k, spread) in arm_spread.iter_mut().enumerate() {
-                    let col = |i: usize| obs[i * OBS_DIM + ARM_OFFSETS + k];
+                    let col = |i: usize| obs[i * obs_dim + ARM_OFFSETS + k];
                     let mean = (0..ENVS).map(col).sum::<f32>() / ENVS as f32;
                     let var = (0..ENVS).map(|i| (col(i) - mean).powi(2)).sum::<f32>();
                     *spread = (var / ENVS as f32).sqrt();

@@ -4,7 +4,7 @@ use cat_rl::env::{ConstraintSpec, StepView, VecEnv};
 use lunar_sim::env::{CurriculumState, EnvPool};
 use lunar_sim::task::constraint::{CONSTRAINT_NAMES, HARD, P_RANGE};
 use lunar_sim::task::reward::REWARD_TERMS;
-use lunar_sim::task::{EpisodeInfo, TaskConfig, ACTION_DIM, OBS_DIM};
+use lunar_sim::task::{EpisodeInfo, TaskConfig, ACTION_DIM};
 
 /// The env pool as the trainer sees it.
 pub struct LunarVecEnv {
@@ -51,7 +51,7 @@ impl VecEnv for LunarVecEnv {
     }
 
     fn obs_dim(&self) -> usize {
-        OBS_DIM
+        self.pool.obs_dim()
     }
 
     fn action_dim(&self) -> usize {

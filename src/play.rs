@@ -15,7 +15,7 @@ use lunar_sim::config::JOINT_NAMES;
 use lunar_sim::env::task_shared;
 use lunar_sim::task::constraint::{CONSTRAINT_NAMES, HARD, P_RANGE};
 use lunar_sim::task::reward::{joint_power, REWARD_TERMS};
-use lunar_sim::task::{Env, TaskConfig, ACTION_DIM, OBS_DIM};
+use lunar_sim::task::{Env, TaskConfig, ACTION_DIM};
 use lunar_sim::world::{World, WorldTemplate};
 use rapier3d::prelude::*;
 use serde_json::{json, Value};
@@ -100,7 +100,7 @@ pub fn record(
     let shared = task_shared(task.clone(), &template);
     let mut env = Env::new(World::new(template), &shared, seed);
     env.reset(&shared);
-    let mut obs = vec![0.0f32; OBS_DIM];
+    let mut obs = vec![0.0f32; task.obs_dim()];
     env.observe(&shared, &mut obs);
     let tmp = out.with_extension("partial.mcap");
     let file = File::create(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;

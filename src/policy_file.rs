@@ -9,7 +9,7 @@
 
 use std::path::Path;
 
-use lunar_sim::task::{TaskConfig, ACTION_DIM, OBS_DIM};
+use lunar_sim::task::{TaskConfig, ACTION_DIM};
 use policy::io::SafeTensors;
 use policy::InferencePolicy;
 
@@ -23,9 +23,10 @@ pub const OBS_LAYOUT_KEY: &str = "obs_layout";
 /// config (TOML) and the observation layout (JSON), so that tools in any language
 /// can read what the network's inputs and outputs mean.
 pub fn policy_metadata(task: &TaskConfig) -> Result<Vec<(&'static str, String)>, String> {
-    let layout: Vec<(&str, usize, usize)> = lunar_sim::task::OBS_LAYOUT
-        .iter()
-        .map(|(name, r)| (*name, r.start, r.end))
+    let layout: Vec<(&str, usize, usize)> = task
+        .obs_layout()
+        .into_iter()
+        .map(|(name, r)| (name, r.start, r.end))
         .collect();
     Ok(vec![
         (
@@ -63,10 +64,11 @@ pub fn load_lunar_policy(
     let (ac, norm) = policy::io::policy_from_safetensors(&st, None)
         .map_err(|e| format!("{}: {e}", path.display()))?;
     let (d, a) = (ac.config().obs_dim, ac.config().action_dim);
-    if (d, a) != (OBS_DIM, ACTION_DIM) {
+    let want = task.obs_dim();
+    if (d, a) != (want, ACTION_DIM) {
         return Err(format!(
-            "{}: the policy maps {d} observations to {a} actions; the lunar task needs \
-             {OBS_DIM} to {ACTION_DIM}",
+            "{}: the policy maps {d} observations to {a} actions; its lunar task needs \
+             {want} to {ACTION_DIM}",
             path.display()
         ));
     }

@@ -168,9 +168,13 @@ fn policy_dt(task: &TaskConfig) -> f64 {
     decimal_f64(task.world.dt * task.decimation as f32)
 }
 
-fn obs_layout_dict<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+/// The observation's named slices as a dict: name -> (start, end).
+fn obs_layout_dict<'py>(
+    py: Python<'py>,
+    layout: &[(&str, std::ops::Range<usize>)],
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    for (name, r) in OBS_LAYOUT.iter() {
+    for (name, r) in layout {
         d.set_item(*name, (r.start, r.end))?;
     }
     Ok(d)
@@ -310,10 +314,10 @@ impl VecEnv {
         self.pool.num_envs()
     }
 
-    /// Observation width (261).
+    /// Observation width (261, or 267 with the task's `observe_ee_error`).
     #[getter]
     fn obs_dim(&self) -> usize {
-        OBS_DIM
+        self.pool.obs_dim()
     }
 
     /// Action width (18 joint position offsets, legs then arm).
@@ -355,7 +359,7 @@ impl VecEnv {
     /// Observation slices: name -> (start, end), end exclusive.
     #[getter]
     fn obs_layout<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        obs_layout_dict(py)
+        obs_layout_dict(py, &self.config.obs_layout())
     }
 
     /// The resolved task config, as TOML (feed it back as `config=`).
@@ -389,7 +393,7 @@ impl VecEnv {
             Ok(pool.observations().to_vec())
         });
         let obs = obs.map_err(value_error)?;
-        let obs = PyArray1::from_vec(py, obs).reshape([n, OBS_DIM])?;
+        let obs = PyArray1::from_vec(py, obs).reshape([n, self.pool.obs_dim()])?;
         Ok((obs.into_any(), PyDict::new(py)))
     }
 
@@ -405,7 +409,7 @@ impl VecEnv {
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let n = self.pool.num_envs();
+        let (n, d) = (self.pool.num_envs(), self.pool.obs_dim());
         let (shape, actions) = f32_array(actions, "actions")?;
         if shape != [n, ACTION_DIM] {
             return Err(value_error(format!(
@@ -429,9 +433,7 @@ impl VecEnv {
             info.set_item("_episode", mask)?;
         }
         let items: [Bound<'py, PyAny>; 5] = [
-            PyArray1::from_vec(py, out.obs)
-                .reshape([n, OBS_DIM])?
-                .into_any(),
+            PyArray1::from_vec(py, out.obs).reshape([n, d])?.into_any(),
             PyArray1::from_vec(py, out.rewards).into_any(),
             PyArray1::from_vec(py, out.terminated).into_any(),
             PyArray1::from_vec(py, out.truncated).into_any(),
@@ -445,8 +447,9 @@ impl VecEnv {
 
     fn __repr__(&self) -> String {
         format!(
-            "VecEnv(num_envs={}, obs_dim={OBS_DIM}, action_dim={ACTION_DIM}, dt={})",
+            "VecEnv(num_envs={}, obs_dim={}, action_dim={ACTION_DIM}, dt={})",
             self.pool.num_envs(),
+            self.pool.obs_dim(),
             self.dt()
         )
     }
@@ -486,19 +489,21 @@ impl Policy {
         })
     }
 
-    /// Deterministic actions for `obs`: float32 (261,) -> (18,), or (N, 261) -> (N, 18).
+    /// Deterministic actions for `obs`: float32 (D,) -> (18,), or (N, D) -> (N, 18),
+    /// D = `obs_dim` (261, or 267 with the task's `observe_ee_error`).
     fn act<'py>(
         &mut self,
         py: Python<'py>,
         obs: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let (shape, obs) = f32_array(obs, "obs")?;
+        let dim = self.inner.obs_dim();
         let rows = match shape.as_slice() {
-            [d] if *d == OBS_DIM => 1,
-            [n, d] if *d == OBS_DIM => *n,
+            [d] if *d == dim => 1,
+            [n, d] if *d == dim => *n,
             _ => {
                 return Err(value_error(format!(
-                    "obs must have shape ({OBS_DIM},) or (N, {OBS_DIM}), got {}",
+                    "obs must have shape ({dim},) or (N, {dim}), got {}",
                     shape_text(&shape)
                 )))
             }
@@ -506,7 +511,7 @@ impl Policy {
         let (inner, chunk) = (&mut self.inner, self.max_batch);
         let actions = py.detach(move || {
             let mut out = Vec::with_capacity(rows * ACTION_DIM);
-            for batch in obs.chunks(chunk * OBS_DIM) {
+            for batch in obs.chunks(chunk * dim) {
                 out.extend_from_slice(inner.act(batch));
             }
             out
@@ -525,7 +530,7 @@ impl Policy {
         toml::to_string(&self.task).map_err(|e| value_error(e.to_string()))
     }
 
-    /// Observation width (261).
+    /// Observation width (261, or 267 with the task's `observe_ee_error`).
     #[getter]
     fn obs_dim(&self) -> usize {
         self.inner.obs_dim()
@@ -718,6 +723,7 @@ fn rust_rollout<'py>(
     preset: Option<&str>,
 ) -> PyResult<Bound<'py, PyTuple>> {
     let config = task_config_arg(config, preset)?;
+    let d = config.obs_dim();
     let seed = seed.map(seed_arg).transpose()?.unwrap_or(0);
     let (shape, actions) = f32_array(actions, "actions")?;
     let (t, n) = match shape.as_slice() {
@@ -749,10 +755,10 @@ fn rust_rollout<'py>(
     };
     let items: [Bound<'py, PyAny>; 6] = [
         PyArray1::from_vec(py, first.obs)
-            .reshape([n, OBS_DIM])?
+            .reshape([n, d])?
             .into_any(),
         PyArray1::from_vec(py, cat(&|o| &o.obs))
-            .reshape([t, n, OBS_DIM])?
+            .reshape([t, n, d])?
             .into_any(),
         PyArray1::from_vec(py, cat(&|o| &o.rewards))
             .reshape([t, n])?
@@ -792,7 +798,7 @@ fn _lunar_cat(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CONSTRAINT_NAMES", PyList::new(py, CONSTRAINT_NAMES)?)?;
     m.add("HARD_CONSTRAINTS", PyList::new(py, HARD)?)?;
     m.add("REWARD_TERMS", PyList::new(py, REWARD_TERMS)?)?;
-    m.add("OBS_LAYOUT", obs_layout_dict(py)?)?;
+    m.add("OBS_LAYOUT", obs_layout_dict(py, &OBS_LAYOUT)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

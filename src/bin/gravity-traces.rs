@@ -15,7 +15,7 @@ use lunar_cat::policy_file::load_lunar_policy;
 use lunar_cat::write_atomic;
 use lunar_sim::env::task_shared;
 use lunar_sim::task::reward::joint_power;
-use lunar_sim::task::{Env, OBS_DIM};
+use lunar_sim::task::Env;
 use lunar_sim::world::{World, WorldTemplate};
 use plotters::prelude::*;
 
@@ -52,7 +52,7 @@ fn trace(args: &Args, gravity: &str) -> Result<Trace, String> {
     let shared = task_shared(task.clone(), &template);
     let mut env = Env::new(World::new(template), &shared, args.seed);
     env.reset(&shared);
-    let mut obs = vec![0.0f32; OBS_DIM];
+    let mut obs = vec![0.0f32; task.obs_dim()];
     let dt = (task.world.dt * task.decimation as f32) as f64;
     let mut out = Vec::new();
     loop {

@@ -399,6 +399,36 @@ def test_cli_module_end_to_end(run_dir, tmp_path):
     assert bad.returncode == 1 and "no policy file" in bad.stderr
 
 
+def test_ee_error_policy_exports_267_wide(tmp_path, capsys):
+    presets = tmp_path / "presets.toml"
+    presets.write_text('[smoke_ee]\nextends = "smoke"\n[smoke_ee.task]\nobserve_ee_error = true\n')
+    run = tmp_path / "run"
+    r = subprocess.run(
+        [str(TRAIN), "--config", str(presets), "--preset", "smoke_ee", "--iterations", "1"]
+        + ["--out", str(run), "--quiet"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    ckpt = run / "checkpoint.safetensors"
+    onnx_path, _, contract = onnx_export.export_onnx(ckpt, tmp_path / "ee.onnx")
+    assert contract["observation"]["dim"] == 267
+    names = [e["name"] for e in contract["observation"]["layout"]]
+    assert names[-2:] == ["ee_position_error", "ee_rotation_error"]
+    assert contract["observation"]["layout"][-1]["end"] == 267
+    obs = observations(ckpt, rows=16)
+    assert obs.shape == (16, 267)
+    action, _ = run_onnx(onnx_path, obs)
+    np.testing.assert_allclose(action, reference_action(ckpt, obs), rtol=TOL, atol=TOL)
+    # The same network with a task_config that observes 261 values is refused.
+    tensors, meta = read_st(ckpt)
+    plain = tmp_path / "plain.safetensors"
+    task = meta["task_config"].replace("observe_ee_error = true", "observe_ee_error = false")
+    assert task != meta["task_config"]
+    write_st(plain, tensors, {**meta, "task_config": task})
+    _fails(capsys, plain, tmp_path / "plain.onnx", "reads 267 observations", "has 261")
+
+
 def _fails(capsys, src, out, *needles):
     assert cli.main(["export-onnx", str(src), str(out)]) == 1
     err = capsys.readouterr().err
@@ -426,7 +456,7 @@ def test_cli_errors(run_dir, tmp_path, capsys):
     wrong = tmp_path / "wrong.safetensors"
     cfg = json.loads(meta["config"])
     write_st(wrong, tensors, {**meta, "config": json.dumps({**cfg, "action_dim": 12})})
-    _fails(capsys, wrong, out, "261 observations to 12 actions", "needs 261 to 18")
+    _fails(capsys, wrong, out, "261 observations to 12 actions", "needs 261 (or 267) to 18")
     # A truncated file.
     cut = tmp_path / "cut.safetensors"
     cut.write_bytes((run_dir / "policy.safetensors").read_bytes()[:-100])

@@ -9,6 +9,7 @@ Needs the built package: `pip install ./py` (scripts/test.sh installs it into .v
 import _thread
 import json
 import shutil
+import signal
 import struct
 import subprocess
 import sys
@@ -79,6 +80,25 @@ def test_reset_and_step_shapes_dtypes_and_info():
             assert ep["violation_steps"].shape == (N, 11)
             assert (ep["violation_steps"] <= ep["l"][:, None]).all()
     assert ended >= N, "every env reaches the 20-step time limit within 25 steps"
+
+
+def test_observe_ee_error_appends_six_values_after_the_spec_layout():
+    quiet = SHORT + "observe_ee_error = true\n[noise]\nenabled = false\n"
+    env = lunar_cat.VecEnv(config=quiet, num_envs=N, seed=0)
+    plain = lunar_cat.VecEnv(config=SHORT + "[noise]\nenabled = false\n", num_envs=N, seed=0)
+    assert (env.obs_dim, plain.obs_dim, lunar_cat.OBS_DIM) == (267, 261, 261)
+    assert env.obs_layout["ee_position_error"] == (261, 264)
+    assert env.obs_layout["ee_rotation_error"] == (264, 267)
+    assert "ee_position_error" not in plain.obs_layout and "ee_position_error" not in lunar_cat.OBS_LAYOUT
+    obs, _ = env.reset()
+    ref, _ = plain.reset()
+    assert obs.shape == (N, 267)
+    np.testing.assert_array_equal(obs[:, :261], ref)
+    # At reset the arm is at its default pose and the target up to 1.2 m away: a real error.
+    assert (np.linalg.norm(obs[:, 261:264], axis=1) > 0.01).all()
+    assert (np.linalg.norm(obs[:, 264:267], axis=1) <= np.pi + 1e-5).all()
+    obs, *_ = env.step(np.zeros((N, 18), np.float32))
+    assert obs.shape == (N, 267) and "obs_dim=267" in repr(env)
 
 
 def test_bad_inputs_raise_value_error():
@@ -276,6 +296,10 @@ def test_train_returns_metrics_and_writes_the_run(smoke_run):
 
 def test_ctrl_c_stops_training_with_a_checkpoint_and_resume_continues(tmp_path):
     out = tmp_path / "interrupted"
+    # A shell without job control starts background jobs with SIGINT ignored, and then
+    # interrupt_main does nothing (why this test failed when the suite ran under `nohup ... &`).
+    # Ctrl-C at a terminal reaches Python's default handler, so the test installs it.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.5, _thread.interrupt_main)
     timer.start()
     try:
@@ -283,6 +307,7 @@ def test_ctrl_c_stops_training_with_a_checkpoint_and_resume_continues(tmp_path):
             lunar_cat.train(preset="smoke", iterations=200, out=out)
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert (out / "checkpoint.safetensors").exists() and (out / "policy.safetensors").exists()
     done = len((out / "metrics.csv").read_text().splitlines()) - 1
     assert 1 <= done < 200

@@ -14,7 +14,7 @@ use rayon::prelude::*;
 use crate::config::NUM_JOINTS;
 use crate::task::constraint::{JointLimits, NUM_CONSTRAINTS};
 use crate::task::reward::SigmaSchedule;
-use crate::task::{Env, EpisodeInfo, TaskConfig, TaskShared, ACTION_DIM, OBS_DIM};
+use crate::task::{Env, EpisodeInfo, TaskConfig, TaskShared, ACTION_DIM};
 use crate::world::{World, WorldTemplate};
 
 /// Where the σ schedule and the range curriculum stand ([`EnvPool::curriculum_state`]).
@@ -66,6 +66,7 @@ impl EnvPool {
         }
         let template = WorldTemplate::new(config.world.clone())?;
         let shared = Arc::new(task_shared(config, &template));
+        let obs_dim = shared.config.obs_dim();
         let envs: Vec<Env> = (0..num_envs)
             .into_par_iter()
             .map(|i| {
@@ -79,7 +80,7 @@ impl EnvPool {
         let mut pool = Self {
             shared,
             envs,
-            obs: vec![0.0; num_envs * OBS_DIM],
+            obs: vec![0.0; num_envs * obs_dim],
             rewards: vec![0.0; num_envs],
             violations: vec![0.0; num_envs * NUM_CONSTRAINTS],
             terminated: vec![false; num_envs],
@@ -98,7 +99,7 @@ impl EnvPool {
         let shared = &*self.shared;
         self.envs
             .par_iter_mut()
-            .zip(self.obs.par_chunks_mut(OBS_DIM))
+            .zip(self.obs.par_chunks_mut(shared.config.obs_dim()))
             .for_each(|(env, obs)| {
                 env.reset(shared);
                 env.observe(shared, obs);
@@ -134,7 +135,7 @@ impl EnvPool {
         let chunk = n.div_ceil(rayon::current_num_threads()).max(1);
         (
             self.envs.par_iter_mut(),
-            self.obs.par_chunks_mut(OBS_DIM),
+            self.obs.par_chunks_mut(shared.config.obs_dim()),
             self.rewards.par_iter_mut(),
             self.violations.par_chunks_mut(NUM_CONSTRAINTS),
             self.terminated.par_iter_mut(),
@@ -278,9 +279,14 @@ impl EnvPool {
         self.envs.len()
     }
 
-    /// Observations, N × [`OBS_DIM`].
+    /// Observations, N × [`EnvPool::obs_dim`].
     pub fn observations(&self) -> &[f32] {
         &self.obs
+    }
+
+    /// Length of one observation row ([`TaskConfig::obs_dim`]).
+    pub fn obs_dim(&self) -> usize {
+        self.shared.config.obs_dim()
     }
 
     /// Rewards of the last step, N.
@@ -326,8 +332,9 @@ impl EnvPool {
     /// Starts a new episode in environment `i` only.
     pub fn reset_env(&mut self, i: usize) {
         let shared = &*self.shared;
+        let d = shared.config.obs_dim();
         self.envs[i].reset(shared);
-        self.envs[i].observe(shared, &mut self.obs[i * OBS_DIM..(i + 1) * OBS_DIM]);
+        self.envs[i].observe(shared, &mut self.obs[i * d..(i + 1) * d]);
     }
 
     /// Re-writes every observation from the current states (after editing envs by hand).
@@ -335,7 +342,7 @@ impl EnvPool {
         let shared = &*self.shared;
         self.envs
             .par_iter_mut()
-            .zip(self.obs.par_chunks_mut(OBS_DIM))
+            .zip(self.obs.par_chunks_mut(shared.config.obs_dim()))
             .for_each(|(env, obs)| env.observe(shared, obs));
     }
 }

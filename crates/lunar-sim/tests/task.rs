@@ -13,7 +13,7 @@ use lunar_sim::task::reward::{
     orientation_reward, pose_reward, position_reward, power_reward, task_reward, GateForm,
     RewardConfig, SigmaSchedule,
 };
-use lunar_sim::task::{wrap_angle, TaskConfig, ACTION_DIM, OBS_DIM, OBS_LAYOUT};
+use lunar_sim::task::{wrap_angle, TaskConfig, ACTION_DIM, EE_ERROR_LAYOUT, OBS_DIM, OBS_LAYOUT};
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
 use rapier3d::prelude::*;
 
@@ -669,6 +669,85 @@ fn observation_layout_frames_and_noise() {
     assert!(
         sq[45..67].iter().all(|v| *v == 0.0),
         "actions and contacts carry no noise"
+    );
+}
+
+#[test]
+fn ee_error_observation_by_hand() {
+    assert_eq!(EE_ERROR_LAYOUT[0].1.start, OBS_DIM);
+    assert_eq!(EE_ERROR_LAYOUT[0].1.end, EE_ERROR_LAYOUT[1].1.start);
+    let mut cfg = flat_task();
+    cfg.noise.enabled = false;
+    assert_eq!(cfg.obs_dim(), OBS_DIM, "off by default: SPEC §4's layout");
+    cfg.observe_ee_error = true;
+    assert_eq!(cfg.obs_dim(), OBS_DIM + 6);
+    let layout = cfg.obs_layout();
+    let end = layout.iter().fold(0, |at, (_, r)| {
+        assert_eq!(r.start, at, "slices are contiguous");
+        r.end
+    });
+    assert_eq!((layout.len(), end), (OBS_LAYOUT.len() + 2, OBS_DIM + 6));
+
+    // The target 0.1, -0.05, 0.2 m from the EE and turned 0.3 rad about y, both in
+    // the base frame, for a robot at yaw 0 and yaw 1 rad: the same six values.
+    let offset = Vector::new(0.1, -0.05, 0.2);
+    let setup = |cfg: TaskConfig| {
+        let mut p = pool(cfg, 2);
+        for (k, yaw) in [0.0f32, 1.0].iter().enumerate() {
+            let env = &mut p.envs_mut()[k];
+            let w = env.world_mut();
+            let s = w.default_state(0.0, 0.0, *yaw);
+            w.reset(&s);
+            let ee = w.ee_pose();
+            let base = Rotation::from_rotation_z(*yaw);
+            let turn = base * Rotation::from_rotation_y(0.3) * base.inverse();
+            env.set_target(Pose::from_parts(
+                ee.translation + base * offset,
+                turn * ee.rotation,
+            ));
+        }
+        p.refresh_observations();
+        p
+    };
+    let p = setup(cfg.clone());
+    assert_eq!(p.obs_dim(), OBS_DIM + 6);
+    assert_eq!(p.observations().len(), 2 * (OBS_DIM + 6));
+    let want = [0.1, -0.05, 0.2, 0.0, 0.3, 0.0];
+    for row in p.observations().chunks(OBS_DIM + 6) {
+        for (i, w) in want.iter().enumerate() {
+            let got = row[OBS_DIM + i];
+            assert!(close(got, *w, 1e-4), "ee error {i}: {got}, expected {w}");
+        }
+    }
+    // The first 261 values are the observation without the switch.
+    cfg.observe_ee_error = false;
+    let plain = setup(cfg.clone());
+    for k in 0..2 {
+        let with = &p.observations()[k * (OBS_DIM + 6)..k * (OBS_DIM + 6) + OBS_DIM];
+        let without = &plain.observations()[k * OBS_DIM..(k + 1) * OBS_DIM];
+        assert_eq!(with, without);
+    }
+
+    // Noise on the six values has the configured std.
+    cfg.observe_ee_error = true;
+    cfg.noise.enabled = true;
+    let mut noisy = setup(cfg.clone());
+    let clean = &p.observations()[OBS_DIM..OBS_DIM + 6];
+    let (mut sum, mut sq, reps) = (0.0f64, 0.0f64, 400);
+    for _ in 0..reps {
+        noisy.refresh_observations();
+        for (v, c) in noisy.observations()[OBS_DIM..OBS_DIM + 6].iter().zip(clean) {
+            let d = (v - c) as f64;
+            sum += d;
+            sq += d * d;
+        }
+    }
+    let count = (6 * reps) as f64;
+    let std = (sq / count - (sum / count).powi(2)).sqrt() as f32;
+    let expected = cfg.noise.ee_error;
+    assert!(
+        (std - expected).abs() < 0.1 * expected,
+        "noise std {std}, expected {expected}"
     );
 }
 

@@ -3,8 +3,9 @@
 ``export_onnx("runs/x/checkpoint.safetensors", "policy.onnx")`` writes ``policy.onnx`` and
 ``policy.json``. The ONNX graph maps raw observations to actions with everything baked in:
 
-* input ``obs``: float32 ``[batch, 261]`` (dynamic batch), the observation exactly as the
-  simulator builds it (``observation.layout`` in the contract);
+* input ``obs``: float32 ``[batch, 261]`` (dynamic batch; 267 with the task's
+  ``observe_ee_error``), the observation exactly as the simulator builds it
+  (``observation.layout`` in the contract);
 * ``Sub(mean) → Mul(scale) → Clip(±clip)``: the running normaliser of the policy file,
   ``clip((obs − μ) / (σ + ε), ±clip)``, with ``scale = 1 / (σ + ε)`` computed in float32 exactly
   as ``crates/policy/src/normalizer.rs`` does;
@@ -48,6 +49,8 @@ MIN_OPSET = 11
 #: Observation and action widths of the lunar task (``lunar_sim::task::{OBS_DIM, ACTION_DIM}``).
 OBS_DIM = 261
 ACTION_DIM = 18
+#: Values that the task switch ``observe_ee_error`` appends (``lunar_sim::task::EE_ERROR_LAYOUT``).
+EE_ERROR_DIM = 6
 #: Joints 0..12 are the legs (``action_scale_legs``), 12..18 the arm (``action_scale_arm``).
 NUM_LEG_JOINTS = 12
 #: ``lunar_sim::config::JOINT_NAMES``: the order of every joint array (actions, q, q̇, default_q).
@@ -88,6 +91,11 @@ OBS_DESCRIPTIONS = {
     "target_position": "end-effector target position relative to the base, in the base frame, m",
     "target_orientation_wxyz": (
         "target orientation relative to the base as a unit quaternion (w, x, y, z), w >= 0"
+    ),
+    "ee_position_error": "target minus end-effector position, in the base frame, m (observe_ee_error)",
+    "ee_rotation_error": (
+        "rotation vector of target * ee^-1 (world-frame rotation taking the end effector to the "
+        "target), in the base frame, rad (observe_ee_error)"
     ),
 }
 #: Gravity presets of ``lunar_sim::config::Gravity``, m/s².
@@ -250,10 +258,10 @@ class LunarPolicy:
             clip, eps = float(norm["clip"]), float(norm["eps"])
         except (KeyError, TypeError, ValueError) as e:
             raise mismatch(f"bad config or obs_norm metadata ({e!r})") from None
-        if (obs_dim, action_dim) != (OBS_DIM, ACTION_DIM):
+        if obs_dim not in (OBS_DIM, OBS_DIM + EE_ERROR_DIM) or action_dim != ACTION_DIM:
             raise mismatch(
                 f"the policy maps {obs_dim} observations to {action_dim} actions; "
-                f"the lunar task needs {OBS_DIM} to {ACTION_DIM}"
+                f"the lunar task needs {OBS_DIM} (or {OBS_DIM + EE_ERROR_DIM}) to {ACTION_DIM}"
             )
         if any(h <= 0 for h in hidden):
             raise mismatch(f"invalid actor_hidden {hidden}")
@@ -312,6 +320,11 @@ class LunarPolicy:
             ]
         except (KeyError, TypeError, ValueError) as e:
             raise mismatch(f"task_config lacks a needed setting ({e!r})") from None
+        want = OBS_DIM + (EE_ERROR_DIM if task.get("observe_ee_error", False) else 0)
+        if obs_dim != want:
+            raise mismatch(
+                f"the policy reads {obs_dim} observations; its task_config's observation has {want}"
+            )
         if not all(checks):
             raise mismatch(
                 "task_config has invalid decimation, dt, action scales, clip, gains or joint arrays"
@@ -332,6 +345,11 @@ class LunarPolicy:
             md["task_config"],
             layout,
         )
+
+    @property
+    def obs_dim(self) -> int:
+        """Observation width: 261, or 267 with the task's ``observe_ee_error``."""
+        return int(self.config["obs_dim"])
 
     # ---- the exact float32 quantities the Rust code uses ----
 
@@ -421,7 +439,7 @@ def build_onnx_model(policy: LunarPolicy, opset: int = DEFAULT_OPSET):
     graph = helper.make_graph(
         nodes,
         "lunar_cat_actor",
-        [helper.make_tensor_value_info("obs", TensorProto.FLOAT, ["batch", OBS_DIM])],
+        [helper.make_tensor_value_info("obs", TensorProto.FLOAT, ["batch", policy.obs_dim])],
         [
             helper.make_tensor_value_info("action", TensorProto.FLOAT, ["batch", ACTION_DIM]),
             helper.make_tensor_value_info("joint_targets", TensorProto.FLOAT, ["batch", ACTION_DIM]),
@@ -434,7 +452,7 @@ def build_onnx_model(policy: LunarPolicy, opset: int = DEFAULT_OPSET):
         opset_imports=opsets,
         producer_name="lunar_cat",
         doc_string=(
-            "lunar_cat actor: obs [batch, 261] -> action (Gaussian mean) and joint_targets "
+            f"lunar_cat actor: obs [batch, {policy.obs_dim}] -> action (Gaussian mean) and joint_targets "
             "(PD position targets, rad), both [batch, 18]. See the JSON contract beside this file."
         ),
     )
@@ -494,7 +512,12 @@ def build_contract(policy: LunarPolicy, model, onnx_file: str, onnx_sha256: str)
             "opset": int(model.opset_import[0].version),
             "ir_version": int(model.ir_version),
             "inputs": [
-                {"name": "obs", **tensor, "shape": ["batch", OBS_DIM], "description": "raw observation"}
+                {
+                    "name": "obs",
+                    **tensor,
+                    "shape": ["batch", policy.obs_dim],
+                    "description": "raw observation",
+                }
             ],
             "outputs": [
                 {
@@ -521,7 +544,7 @@ def build_contract(policy: LunarPolicy, model, onnx_file: str, onnx_sha256: str)
             "log_std": _floats(policy.log_std),
         },
         "observation": {
-            "dim": OBS_DIM,
+            "dim": policy.obs_dim,
             "layout": [
                 {"name": n, "start": s, "end": e, "description": OBS_DESCRIPTIONS.get(n, "")}
                 for n, s, e in policy.obs_layout

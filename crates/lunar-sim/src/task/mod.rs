@@ -43,8 +43,15 @@ pub const OBS_LAYOUT: [(&str, Range<usize>); 10] = [
     ("target_orientation_wxyz", 257..261),
 ];
 
-/// Length of the observation vector.
+/// Length of the observation vector of SPEC §4 (see [`TaskConfig::obs_dim`] for the
+/// length with the optional EE error).
 pub const OBS_DIM: usize = 261;
+
+/// Named slices that [`TaskConfig::observe_ee_error`] appends after [`OBS_LAYOUT`] (base frame).
+pub const EE_ERROR_LAYOUT: [(&str, Range<usize>); 2] = [
+    ("ee_position_error", 261..264),
+    ("ee_rotation_error", 264..267),
+];
 
 /// Gaussian observation noise, standard deviation per group (units of the group).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -64,6 +71,9 @@ pub struct NoiseConfig {
     pub joint_velocity: f32,
     /// Height scan, m.
     pub height_scan: f32,
+    /// EE pose error when observed ([`TaskConfig::observe_ee_error`]), m and rad: about what
+    /// the joint-position noise gives at the end of the 0.6 m arm.
+    pub ee_error: f32,
 }
 
 impl Default for NoiseConfig {
@@ -77,6 +87,7 @@ impl Default for NoiseConfig {
             joint_position: 0.01,
             joint_velocity: 1.5,
             height_scan: 0.1,
+            ee_error: 0.01,
         }
     }
 }
@@ -135,6 +146,12 @@ pub struct TaskConfig {
     pub noise: NoiseConfig,
     /// Domain randomisation.
     pub randomization: RandomizationConfig,
+    /// Appends the EE's pose error to the observation ([`EE_ERROR_LAYOUT`]): target − EE
+    /// position, m, and the rotation vector taking the EE to the target, rad, both in the
+    /// base frame. Off by default (SPEC §4's layout). Why: otherwise the policy has to learn
+    /// the arm's forward kinematics from the joint angles to see how far off it is; the robot
+    /// has that pose from its encoders, so the observation is deployable.
+    pub observe_ee_error: bool,
 }
 
 impl Default for TaskConfig {
@@ -151,6 +168,7 @@ impl Default for TaskConfig {
             constraints: ConstraintConfig::default(),
             noise: NoiseConfig::default(),
             randomization: RandomizationConfig::default(),
+            observe_ee_error: false,
         }
     }
 }
@@ -194,6 +212,25 @@ impl TaskConfig {
         self.command.validate()?;
         self.reward.validate()?;
         self.constraints.validate()
+    }
+
+    /// Length of the observation vector: [`OBS_DIM`], plus the EE error's 6 when observed.
+    pub fn obs_dim(&self) -> usize {
+        if self.observe_ee_error {
+            EE_ERROR_LAYOUT[1].1.end
+        } else {
+            OBS_DIM
+        }
+    }
+
+    /// The observation's named slices: [`OBS_LAYOUT`], then [`EE_ERROR_LAYOUT`] when observed.
+    pub fn obs_layout(&self) -> Vec<(&'static str, Range<usize>)> {
+        let extra: &[_] = if self.observe_ee_error {
+            &EE_ERROR_LAYOUT
+        } else {
+            &[]
+        };
+        OBS_LAYOUT.iter().chain(extra).cloned().collect()
     }
 
     /// Policy steps per episode.
@@ -609,17 +646,15 @@ impl Env {
         }
     }
 
-    /// Writes the observation (see [`OBS_LAYOUT`]) into `out`, with noise when enabled.
+    /// Writes the observation (see [`OBS_LAYOUT`], and [`EE_ERROR_LAYOUT`] when observed)
+    /// into `out`, with noise when enabled.
     ///
     /// # Panics
-    /// If `out.len() != OBS_DIM`.
+    /// If `out.len()` is not [`TaskConfig::obs_dim`].
     pub fn observe(&mut self, shared: &TaskShared, out: &mut [f32]) {
-        assert_eq!(
-            out.len(),
-            OBS_DIM,
-            "observation buffer must hold {OBS_DIM} values"
-        );
         let cfg = &shared.config;
+        let dim = cfg.obs_dim();
+        assert_eq!(out.len(), dim, "observation buffer must hold {dim} values");
         let w = &self.world;
         let pose = w.base_pose();
         let inv = pose.rotation.inverse();
@@ -647,6 +682,15 @@ impl Env {
             q = -q;
         }
         out[257..261].copy_from_slice(&[q.w, q.x, q.y, q.z]);
+        if cfg.observe_ee_error {
+            let ee = w.ee_pose();
+            put(out, 261, inv * (self.target.translation - ee.translation));
+            let mut rel = self.target.rotation * ee.rotation.inverse();
+            if rel.w < 0.0 {
+                rel = -rel;
+            }
+            put(out, 264, inv * rel.to_scaled_axis());
+        }
         let n = &cfg.noise;
         if n.enabled {
             let groups = [
@@ -656,6 +700,7 @@ impl Env {
                 (9..27, n.joint_position),
                 (27..45, n.joint_velocity),
                 (67..67 + SCAN_POINTS, n.height_scan),
+                (OBS_DIM..dim, n.ee_error),
             ];
             for (range, std) in groups {
                 if std > 0.0 {
