@@ -213,3 +213,75 @@ fn bad_input_gives_a_clear_error() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Iteration stored in a checkpoint's metadata (`"checkpoint": {"iteration": N, ...}`).
+fn checkpoint_iteration(path: &Path) -> usize {
+    let bytes = std::fs::read(path).expect("checkpoint");
+    let n = u64::from_le_bytes(bytes[..8].try_into().expect("header length")) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).expect("header");
+    let meta = header["__metadata__"]["checkpoint"]
+        .as_str()
+        .expect("checkpoint metadata");
+    let meta: serde_json::Value = serde_json::from_str(meta).expect("checkpoint JSON");
+    meta["iteration"].as_u64().expect("iteration") as usize
+}
+
+#[test]
+fn sigterm_stops_after_the_iteration_with_its_checkpoint_and_resume_continues() {
+    use std::io::{BufRead, BufReader};
+    let dir = scratch("sigterm");
+    let out = dir.to_str().expect("utf-8 path");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_train"))
+        .args([
+            "--preset",
+            "smoke",
+            "--iterations",
+            "100000",
+            "--out",
+            out,
+            "--quiet",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("the train binary runs");
+    // Signal once the run is under way (its third iteration logged), not after a sleep.
+    let mut lines = BufReader::new(child.stdout.take().expect("stdout")).lines();
+    for line in lines.by_ref() {
+        if line.expect("utf-8 line").starts_with("it 3 ") {
+            break;
+        }
+    }
+    let kill = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(kill.success());
+    let rest: Vec<String> = lines.map(|l| l.expect("utf-8 line")).collect();
+    let status = child.wait().expect("the run ends");
+    assert_eq!(status.code(), Some(130), "{rest:?}");
+    assert!(
+        rest.iter()
+            .any(|l| l.starts_with("stopped by signal after iteration")),
+        "{rest:?}"
+    );
+    // Nothing lost: the checkpoint holds every logged iteration.
+    let done = csv_rows(&dir).len() - 1;
+    assert!((3..100_000).contains(&done), "{done} iterations");
+    assert_eq!(
+        checkpoint_iteration(&dir.join("checkpoint.safetensors")),
+        done
+    );
+    let more = (done + 1).to_string();
+    let resumed = train(&[
+        "--preset",
+        "smoke",
+        "--iterations",
+        &more,
+        "--out",
+        out,
+        "--resume",
+    ]);
+    assert_success(&resumed);
+    assert_eq!(csv_rows(&dir).len() - 1, done + 1);
+    let _ = std::fs::remove_dir_all(&dir);
+}

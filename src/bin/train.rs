@@ -11,9 +11,13 @@
 //! (exact resume; atomic, every `checkpoint_every` iterations and at the end),
 //! `policy.safetensors` (deployable), `metrics.csv`, `metrics-<first iteration>.mcap`
 //! (Foxglove) and `run.toml` (the resolved configuration). The work is done by
-//! [`lunar_cat::training`]; this binary adds the command line and the progress bar.
+//! [`lunar_cat::training`]; this binary adds the command line, the progress bar and
+//! the stop on Ctrl-C or SIGTERM: the iteration under way finishes, the checkpoint is
+//! written, and the binary exits with status 130, so `--resume` loses nothing. A second
+//! Ctrl-C exits at once (the last periodic checkpoint stays intact: writes are atomic).
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use cat_rl::runner::IterationMetrics;
 use clap::Parser;
@@ -51,6 +55,12 @@ struct Args {
     quiet: bool,
 }
 
+/// Set by the first Ctrl-C or SIGTERM; read once per iteration.
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// Exit status after a stop by signal (128 + SIGINT, the shell's convention).
+const STOPPED: i32 = 130;
+
 /// The terminal display: a progress bar with ETA, or one line per iteration.
 struct Display<'a> {
     opts: &'a TrainOptions,
@@ -80,6 +90,16 @@ impl TrainProgress for Display<'_> {
         }
         self.bar.set_message(msg);
         self.bar.inc(1);
+        if STOP.load(Ordering::SeqCst) {
+            self.bar.suspend(|| {
+                println!(
+                    "stopped by signal after iteration {}; writing the checkpoint \
+                     (resume with --resume)",
+                    m.iteration
+                )
+            });
+            return false;
+        }
         true
     }
 }
@@ -100,7 +120,18 @@ fn main() {
         quiet: args.quiet,
         bar: ProgressBar::hidden(),
     };
+    let handler = ctrlc::set_handler(|| {
+        if STOP.swap(true, Ordering::SeqCst) {
+            std::process::exit(STOPPED);
+        }
+    });
+    if let Err(e) = handler {
+        lunar_cat::exit_on_error(Err(format!("cannot install the Ctrl-C handler: {e}")));
+    }
     let result = run_training(&opts, &mut display);
     display.bar.finish();
     lunar_cat::exit_on_error(result.map(|summary| print!("{}", summary.report())));
+    if STOP.load(Ordering::SeqCst) {
+        std::process::exit(STOPPED);
+    }
 }
