@@ -1,0 +1,85 @@
+"""One line per eval report, paired with a base report on the same episodes (the TRAINING_LOG
+tables): the mean position error, its paired difference from the base with the standard
+error, the mean error for near (< 0.4 m) and far (> 1 m) targets, the mean orientation error,
+the share of episodes ended by a hard constraint, the mean joint power, then the share of
+the time each constraint is violated (over all steps of all episodes).
+
+    python3 scripts/compare_reports.py REPORT_DIR [REPORT_DIR ...] [--base REPORT_DIR]
+
+The base defaults to the committed policy, `models/lunar-cpu/eval`. Both reports must come
+from `eval` with the same seed, so that episode i has the same spawn and target in each; the
+base may hold more episodes (its first n are used).
+"""
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+DEFAULT_BASE = Path(__file__).resolve().parent.parent / "models" / "lunar-cpu" / "eval"
+
+
+def load(report_dir: str) -> dict:
+    path = Path(report_dir) / "report.json"
+    if not path.is_file():
+        raise SystemExit(f"compare_reports: no report.json in {report_dir}")
+    with open(path) as f:
+        return json.load(f)
+
+
+def mean(xs: list[float]) -> float:
+    return sum(xs) / len(xs) if xs else float("nan")
+
+
+def paired_difference(ours: list[float], base: list[float]) -> tuple[float, float]:
+    """Mean of ours − base over the pairs, and its standard error."""
+    d = [a - b for a, b in zip(ours, base, strict=True)]
+    m = mean(d)
+    if len(d) < 2:
+        return m, float("nan")
+    var = sum((x - m) ** 2 for x in d) / (len(d) - 1)
+    return m, math.sqrt(var / len(d))
+
+
+def summary_line(report: dict, base: dict, name: str) -> str:
+    episodes = report["episodes"]
+    n = len(episodes)
+    if len(base["episodes"]) < n or report["seed"] != base["seed"]:
+        raise SystemExit(
+            f"compare_reports: {name} ({n} episodes, seed {report['seed']}) does not pair with the "
+            f"base ({len(base['episodes'])} episodes, seed {base['seed']})"
+        )
+    paired = base["episodes"][:n]
+    for a, b in zip(episodes, paired, strict=True):
+        if abs(a["target_distance_m"] - b["target_distance_m"]) > 1e-4:
+            raise SystemExit(f"compare_reports: {name} and the base have different targets")
+    pos = [e["position_error_m"] for e in episodes]
+    diff, se = paired_difference(pos, [e["position_error_m"] for e in paired])
+    near = mean([e["position_error_m"] for e in episodes if e["target_distance_m"] < 0.4])
+    far = mean([e["position_error_m"] for e in episodes if e["target_distance_m"] > 1.0])
+    rot = mean([e["orientation_error_deg"] for e in episodes])
+    ended = 100 * mean([float(e["terminated"]) for e in episodes])
+    power = report["summary"]["mean_joint_power_w"]  # the report's own (time-weighted) figure
+    steps = sum(e["length"] for e in episodes)
+    names = [c["name"] for c in report["summary"]["violation_time"]]
+    time = [100 * sum(e["violation_steps"][i] for e in episodes) / steps for i in range(len(names))]
+    return (
+        f"{name}: {n} episodes, position {100 * mean(pos):.1f} cm (paired {100 * diff:+.1f} ± "
+        f"{100 * se:.1f}), near / far {100 * near:.0f} / {100 * far:.0f} cm, orientation "
+        f"{rot:.1f}°, ended {ended:.1f} %, power {power:.1f} W\n    time violated, %: "
+        + ", ".join(f"{k} {v:.3g}" for k, v in zip(names, time, strict=True))
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("reports", nargs="+", help="eval output folders (with report.json)")
+    parser.add_argument("--base", default=str(DEFAULT_BASE), help="the report to pair with")
+    args = parser.parse_args()
+    base = load(args.base)
+    for r in args.reports:
+        print(summary_line(load(r), base, r))
+
+
+if __name__ == "__main__":
+    main()
