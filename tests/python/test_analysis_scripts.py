@@ -75,3 +75,25 @@ def test_compare_reports_refuses_reports_that_do_not_pair(tmp_path):
         assert r.returncode != 0 and needle in r.stderr, r.stderr
     r = compare(str(tmp_path / "nowhere"), "--base", str(base))
     assert r.returncode != 0 and "no report.json" in r.stderr
+
+
+def test_reach_trace_reads_the_ee_error_of_a_policy_without_it(tmp_path):
+    import lunar_cat
+
+    run = lunar_cat.train(preset="smoke", iterations=1, out=tmp_path / "run")
+    r = subprocess.run(
+        [sys.executable, str(SCRIPTS / "reach_trace.py"), str(run["policy"]), "--envs", "4"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    rows = [line.split("|") for line in r.stdout.splitlines() if line.strip()[:1].isdigit()]
+    # The smoke task's 0.02 s step: marks at 0.02, 1, 2, 4, 6, 8 s and the last step.
+    times = [float(row[0]) for row in rows]
+    assert times[:6] == [0.02, 1.0, 2.0, 4.0, 6.0, 8.0] and len(times) == 7
+    assert int(rows[0][1]) >= 1, "an episode runs after the first step"
+    for row in rows:
+        if int(row[1]) > 0:
+            e_pos, e_rot = float(row[2]), float(row[3])
+            assert 0 < e_pos < 3 and 0 <= e_rot <= 180
+    assert "arm |q - q_default| at the end, rad: waist" in r.stdout
