@@ -1,6 +1,7 @@
 """How a policy reaches over an episode (TRAINING_LOG section 18): the mean EE position and
-orientation errors of the episodes still running at 0, 1, 2, 4, 6, 8 s and the end, how far
-the base has moved, and how far the arm's joints are from their default pose at the end.
+orientation errors of the episodes still running at 0, 1, 2, 4, 6, 8 s and the end, the
+target's horizontal distance from the base, and how far the arm's joints are from their
+default pose at the end.
 
     python3 scripts/reach_trace.py POLICY [--envs 64] [--seed 5]
 
@@ -62,8 +63,7 @@ def main() -> None:
             e_rot = math.degrees(np.linalg.norm(live[:, rot], axis=1).mean())
             d = np.linalg.norm(live[:, target][:, :2], axis=1).mean()
             print(f"{(t + 1) * env.dt:6.2f} | {running.sum():7d} | {e_pos:19.3f} | {e_rot:19.1f} | {d:.3f}")
-    last = obs
-    offsets = np.abs(last[running, arm]).mean(axis=0)
+    offsets = np.abs(obs[running, arm]).mean(axis=0)
     print(
         "arm |q - q_default| at the end, rad: "
         + ", ".join(f"{n} {v:.3f}" for n, v in zip(ARM, offsets, strict=True))

@@ -216,13 +216,10 @@ fn bad_input_gives_a_clear_error() {
 
 /// Iteration stored in a checkpoint's metadata (`"checkpoint": {"iteration": N, ...}`).
 fn checkpoint_iteration(path: &Path) -> usize {
-    let bytes = std::fs::read(path).expect("checkpoint");
-    let n = u64::from_le_bytes(bytes[..8].try_into().expect("header length")) as usize;
-    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).expect("header");
-    let meta = header["__metadata__"]["checkpoint"]
-        .as_str()
-        .expect("checkpoint metadata");
-    let meta: serde_json::Value = serde_json::from_str(meta).expect("checkpoint JSON");
+    let st = policy::io::SafeTensors::read(path).expect("checkpoint");
+    let meta: serde_json::Value =
+        serde_json::from_str(st.meta("checkpoint").expect("checkpoint metadata"))
+            .expect("checkpoint JSON");
     meta["iteration"].as_u64().expect("iteration") as usize
 }
 
