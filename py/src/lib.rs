@@ -165,7 +165,7 @@ fn decimal_f64(x: f32) -> f64 {
 
 /// Policy step of a task, s (physics dt × decimation).
 fn policy_dt(task: &TaskConfig) -> f64 {
-    decimal_f64(task.world.dt * task.decimation as f32)
+    decimal_f64(task.policy_dt())
 }
 
 /// The observation's named slices as a dict: name -> (start, end).

@@ -53,7 +53,7 @@ fn trace(args: &Args, gravity: &str) -> Result<Trace, String> {
     let mut env = Env::new(World::new(template), &shared, args.seed);
     env.reset(&shared);
     let mut obs = vec![0.0f32; task.obs_dim()];
-    let dt = (task.world.dt * task.decimation as f32) as f64;
+    let dt = task.policy_dt() as f64;
     let mut out = Vec::new();
     loop {
         env.observe(&shared, &mut obs);

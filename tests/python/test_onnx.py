@@ -457,6 +457,12 @@ def test_cli_errors(run_dir, tmp_path, capsys):
     cfg = json.loads(meta["config"])
     write_st(wrong, tensors, {**meta, "config": json.dumps({**cfg, "action_dim": 12})})
     _fails(capsys, wrong, out, "261 observations to 12 actions", "needs 261 (or 267) to 18")
+    # A policy whose arm actions are joint speeds: its targets are integrated outside the net.
+    rate = tmp_path / "rate.safetensors"
+    task = meta["task_config"].replace("arm_rate_scale = 0.0", "arm_rate_scale = 1.0")
+    assert task != meta["task_config"]
+    write_st(rate, tensors, {**meta, "task_config": task})
+    _fails(capsys, rate, out, "arm_rate_scale", "joint speeds")
     # A truncated file.
     cut = tmp_path / "cut.safetensors"
     cut.write_bytes((run_dir / "policy.safetensors").read_bytes()[:-100])

@@ -1056,3 +1056,77 @@ fn range_curriculum_widens_then_hands_over_to_the_sigma_schedule() {
         vec![(0.4 + 0.3, 0.5), (0.8, 0.5), (0.8, 0.3), (0.8, 0.3)]
     );
 }
+
+#[test]
+fn arm_rate_actions_integrate_into_the_pd_target_by_hand() {
+    let mut cfg = flat_task();
+    cfg.noise.enabled = false;
+    cfg.randomization.enabled = false;
+    cfg.arm_rate_scale = 2.0;
+    assert_eq!(cfg.policy_dt(), 0.01, "decimation 2 at 5 ms");
+    let default_q = cfg.world.robot.default_q;
+    let mut p = pool(cfg.clone(), 1);
+    let soft = p.shared().limits.soft_range;
+    let arm_action = [0.5f32, -1.0, 1.0, 0.0, 0.25, -0.5];
+    let mut action = [0.0f32; ACTION_DIM];
+    action[..12].fill(0.2);
+    action[12..].copy_from_slice(&arm_action);
+    // Each step adds 2 rad/s × 0.01 s × a to the arm's target; the legs stay offsets.
+    for k in 1..=5 {
+        p.step(&action).expect("steps");
+        let targets = p.envs()[0].world().targets();
+        let obs = &p.observations()[45..63];
+        for j in 0..12 {
+            assert!(
+                close(targets[j], default_q[j] + 0.25 * 0.2, 1e-6),
+                "leg {j}"
+            );
+            assert_eq!(obs[j], 0.2, "legs observe their previous action");
+        }
+        for (i, a) in arm_action.iter().enumerate() {
+            let j = 12 + i;
+            let expected = default_q[j] + k as f32 * 0.02 * a;
+            assert!(
+                close(targets[j], expected, 1e-5),
+                "arm joint {i} after {k} steps: {} against {expected}",
+                targets[j]
+            );
+            assert!(
+                close(obs[j], expected - default_q[j], 1e-5),
+                "the arm observes its target's offset"
+            );
+        }
+    }
+    // Zero holds the target where it is.
+    let held = *p.envs()[0].world().targets();
+    p.step(&zero_actions(1)).expect("steps");
+    let now = p.envs()[0].world().targets();
+    for j in 12..NUM_JOINTS {
+        assert_eq!(now[j], held[j], "arm joint {j} holds");
+    }
+    // A speed at the clip for long enough stops at the soft joint range.
+    let mut push = [0.0f32; ACTION_DIM];
+    push[12..].fill(cfg.action_clip);
+    for _ in 0..40 {
+        p.step(&push).expect("steps");
+    }
+    let now = p.envs()[0].world().targets();
+    for j in 12..NUM_JOINTS {
+        assert_eq!(
+            now[j], soft[j][1],
+            "arm joint {j} stops at its soft upper limit"
+        );
+    }
+    // A reset puts the target back at the default pose.
+    p.reset_env(0);
+    assert_eq!(p.observations()[57..63], [0.0; 6]);
+    p.step(&zero_actions(1)).expect("steps");
+    assert_eq!(p.envs()[0].world().targets()[12..], default_q[12..]);
+
+    let mut bad = cfg;
+    bad.arm_rate_scale = -1.0;
+    assert!(bad
+        .validate()
+        .unwrap_err()
+        .contains("arm_rate_scale must be >= 0"));
+}

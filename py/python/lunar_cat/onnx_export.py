@@ -325,6 +325,12 @@ class LunarPolicy:
             raise mismatch(
                 f"the policy reads {obs_dim} observations; its task_config's observation has {want}"
             )
+        if float(task.get("arm_rate_scale", 0.0)) > 0:
+            raise mismatch(
+                "its arm's actions are joint speeds (arm_rate_scale > 0), which the deployment "
+                "integrates into the PD targets; the graph's joint_targets assume offsets "
+                "from the default pose"
+            )
         if not all(checks):
             raise mismatch(
                 "task_config has invalid decimation, dt, action scales, clip, gains or joint arrays"

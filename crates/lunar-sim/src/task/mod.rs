@@ -136,6 +136,14 @@ pub struct TaskConfig {
     pub action_scale_arm: f32,
     /// Actions are clipped to ± this before scaling.
     pub action_clip: f32,
+    /// When > 0, the arm's six actions are joint speeds, rad/s per unit action: each policy
+    /// step adds speed × step time to the arm's PD target, which stays within the soft joint
+    /// range, and the arm's `previous_action` slots observe that target's offset from the
+    /// default pose, rad. 0 (the default) keeps SPEC §4's offsets from the default pose.
+    /// Why: an offset puts the exploration noise straight into the PD error, and the small
+    /// servos' torque limits punish any jump (TRAINING_LOG §18), so the policies keep the arm
+    /// still; integrated speeds move the target smoothly and let zero mean "hold".
+    pub arm_rate_scale: f32,
     /// Target sampling.
     pub command: CommandConfig,
     /// Reward terms.
@@ -163,6 +171,7 @@ impl Default for TaskConfig {
             action_scale_legs: 0.25,
             action_scale_arm: 0.5,
             action_clip: 10.0,
+            arm_rate_scale: 0.0,
             command: CommandConfig::default(),
             reward: RewardConfig::default(),
             constraints: ConstraintConfig::default(),
@@ -192,9 +201,12 @@ impl TaskConfig {
         }
         if !(self.action_scale_legs >= 0.0
             && self.action_scale_arm >= 0.0
-            && self.action_clip > 0.0)
+            && self.action_clip > 0.0
+            && self.arm_rate_scale >= 0.0)
         {
-            return Err("action scales must be >= 0 and action_clip > 0".into());
+            return Err(
+                "action scales and arm_rate_scale must be >= 0, and action_clip > 0".into(),
+            );
         }
         let r = &self.randomization;
         let valid = (0.0..1.0).contains(&r.mass_fraction)
@@ -235,12 +247,17 @@ impl TaskConfig {
 
     /// Policy steps per episode.
     pub fn episode_steps(&self) -> usize {
-        (self.episode_length / (self.world.dt * self.decimation as f32)).round() as usize
+        (self.episode_length / self.policy_dt()).round() as usize
     }
 
     /// Policy steps between two targets of one episode (0 = one target per episode).
     pub fn resample_steps(&self) -> usize {
-        (self.command.resample_interval / (self.world.dt * self.decimation as f32)).round() as usize
+        (self.command.resample_interval / self.policy_dt()).round() as usize
+    }
+
+    /// Policy step, s.
+    pub fn policy_dt(&self) -> f32 {
+        self.world.dt * self.decimation as f32
     }
 
     /// Largest action delay in physics steps.
@@ -308,6 +325,8 @@ pub struct Env {
     physics_step: usize,
     action: [f32; NUM_JOINTS],
     previous_action: [f32; NUM_JOINTS],
+    /// The PD targets of the last policy step (before the delay), rad.
+    pd_target: [f32; NUM_JOINTS],
     step: usize,
     episode: EpisodeInfo,
     mass_scale: f32,
@@ -344,6 +363,7 @@ impl Env {
             physics_step: 0,
             action: [0.0; NUM_JOINTS],
             previous_action: [0.0; NUM_JOINTS],
+            pd_target: shared.config.world.robot.default_q,
             step: 0,
             episode: EpisodeInfo::default(),
             mass_scale: 1.0,
@@ -444,6 +464,7 @@ impl Env {
         self.physics_step = 0;
         self.action = [0.0; NUM_JOINTS];
         self.previous_action = [0.0; NUM_JOINTS];
+        self.pd_target = cfg.world.robot.default_q;
         self.step = 0;
         let t = self.target.translation;
         self.episode = EpisodeInfo {
@@ -464,14 +485,18 @@ impl Env {
         for (j, a) in action.iter().enumerate().take(NUM_JOINTS) {
             self.action[j] = a.clamp(-cfg.action_clip, cfg.action_clip);
         }
-        let target: [f32; NUM_JOINTS] = std::array::from_fn(|j| {
-            let scale = if j < NUM_LEG_JOINTS {
-                cfg.action_scale_legs
+        let rate_step = cfg.arm_rate_scale * cfg.policy_dt();
+        for j in 0..NUM_JOINTS {
+            self.pd_target[j] = if j < NUM_LEG_JOINTS {
+                robot.default_q[j] + cfg.action_scale_legs * self.action[j]
+            } else if rate_step > 0.0 {
+                let [lo, hi] = shared.limits.soft_range[j];
+                (self.pd_target[j] + rate_step * self.action[j]).clamp(lo, hi)
             } else {
-                cfg.action_scale_arm
+                robot.default_q[j] + cfg.action_scale_arm * self.action[j]
             };
-            robot.default_q[j] + scale * self.action[j]
-        });
+        }
+        let target = self.pd_target;
         let mut peak_foot_force: f32 = 0.0;
         let mut body_contact_force: f32 = 0.0;
         let len = self.history.len();
@@ -667,6 +692,11 @@ impl Env {
             out[9 + j] = w.q()[j] - cfg.world.robot.default_q[j];
             out[27 + j] = w.qd()[j];
             out[45 + j] = self.action[j];
+        }
+        if cfg.arm_rate_scale > 0.0 {
+            for j in NUM_LEG_JOINTS..NUM_JOINTS {
+                out[45 + j] = self.pd_target[j] - cfg.world.robot.default_q[j];
+            }
         }
         for (f, c) in w.foot_contacts().iter().enumerate() {
             out[63 + f] = *c as u8 as f32;
