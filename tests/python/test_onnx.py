@@ -463,6 +463,12 @@ def test_cli_errors(run_dir, tmp_path, capsys):
     assert task != meta["task_config"]
     write_st(rate, tensors, {**meta, "task_config": task})
     _fails(capsys, rate, out, "arm_rate_scale", "joint speeds")
+    # A policy whose arm actions are the EE's velocity: mapped to joints outside the net.
+    twist = tmp_path / "twist.safetensors"
+    task = meta["task_config"].replace("arm_twist_scale = [0.0, 0.0]", "arm_twist_scale = [0.2, 0.5]")
+    assert task != meta["task_config"]
+    write_st(twist, tensors, {**meta, "task_config": task})
+    _fails(capsys, twist, out, "arm_twist_scale", "EE's velocity")
     # A truncated file.
     cut = tmp_path / "cut.safetensors"
     cut.write_bytes((run_dir / "policy.safetensors").read_bytes()[:-100])

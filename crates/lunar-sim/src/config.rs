@@ -13,6 +13,8 @@ use crate::terrain::TerrainConfig;
 pub const NUM_JOINTS: usize = 18;
 /// Number of leg joints; they come first in the joint order.
 pub const NUM_LEG_JOINTS: usize = 12;
+/// Number of arm joints (waist to wrist rotate); they follow the legs.
+pub const NUM_ARM_JOINTS: usize = NUM_JOINTS - NUM_LEG_JOINTS;
 /// Number of feet, in the order FL, FR, RL, RR.
 pub const NUM_FEET: usize = 4;
 

@@ -13,7 +13,9 @@ use std::sync::Arc;
 
 use rapier3d::prelude::*;
 
-use crate::config::{WorldConfig, DEFAULT_URDF, NUM_FEET, NUM_JOINTS};
+use crate::config::{
+    WorldConfig, DEFAULT_URDF, NUM_ARM_JOINTS, NUM_FEET, NUM_JOINTS, NUM_LEG_JOINTS,
+};
 use crate::ground::Ground;
 use crate::robot::{load_robot, PhysicsState, RobotModel, ROBOT_GROUP, TERRAIN_GROUP};
 use crate::terrain::generate;
@@ -473,6 +475,30 @@ impl World {
     pub fn ee_pose(&self) -> Pose {
         let m = &self.template.model;
         self.link_pose(m.ee_link) * m.ee_offset
+    }
+
+    /// Jacobian of the EE frame's twist in the world (rows: linear velocity of the EE
+    /// point, m/s, then angular velocity, rad/s) with respect to the arm's six joint speeds
+    /// (columns, rad/s, joint order), the base held still. Read from the multibody's link
+    /// Jacobians as of the last forward kinematics; the link's is at its centre of mass, so
+    /// the linear rows are moved to the EE point: v_ee = v_com + ω × (p_ee − p_com).
+    pub fn arm_ee_jacobian(&self) -> nalgebra::SMatrix<f32, 6, NUM_ARM_JOINTS> {
+        let m = &self.template.model;
+        let link = &m.links[m.ee_link];
+        let jac = self.multibody().body_jacobian(link.link);
+        let rb = &self.state.bodies[link.body];
+        let com = *rb.position() * rb.mass_properties().local_mprops.local_com;
+        let r = self.ee_pose().translation - com;
+        let mut out = nalgebra::SMatrix::<f32, 6, NUM_ARM_JOINTS>::zeros();
+        for (c, info) in m.joints[NUM_LEG_JOINTS..].iter().enumerate() {
+            let v = Vector::new(jac[(0, info.dof)], jac[(1, info.dof)], jac[(2, info.dof)]);
+            let w = Vector::new(jac[(3, info.dof)], jac[(4, info.dof)], jac[(5, info.dof)]);
+            let v_ee = v + w.cross(r);
+            for (row, x) in v_ee.to_array().into_iter().chain(w.to_array()).enumerate() {
+                out[(row, c)] = x;
+            }
+        }
+        out
     }
 
     /// Centre of mass of the whole robot in the world, m (from the current

@@ -441,3 +441,45 @@ fn pool_stepping_in_parallel_equals_stepping_one_by_one() {
         );
     }
 }
+
+#[test]
+fn arm_ee_jacobian_matches_finite_differences_of_the_ee_pose() {
+    let mut world = World::new(template(Gravity::Moon, TerrainPreset::Flat));
+    let mut s = floating(&mut world, 0.6);
+    s.base_rotation = Rotation::from_rotation_z(0.7) * Rotation::from_rotation_x(0.2);
+    // A bent, turned arm, away from the default pose's symmetry.
+    let bend = [0.4f32, -0.5, 0.6, 0.3, -0.4, 0.5];
+    for (i, b) in bend.iter().enumerate() {
+        s.q[12 + i] += b;
+    }
+    world.reset(&s);
+    let jac = world.arm_ee_jacobian();
+    let h = 1e-3f32;
+    for i in 0..6 {
+        let mut plus = s;
+        let mut minus = s;
+        plus.q[12 + i] += h;
+        minus.q[12 + i] -= h;
+        world.reset(&plus);
+        let p = world.ee_pose();
+        world.reset(&minus);
+        let m = world.ee_pose();
+        let linear = (p.translation - m.translation) / (2.0 * h);
+        let angular = (p.rotation * m.rotation.inverse()).to_scaled_axis() / (2.0 * h);
+        let numeric = linear.to_array().into_iter().chain(angular.to_array());
+        for (row, n) in numeric.enumerate() {
+            let a = jac[(row, i)];
+            assert!(
+                (a - n).abs() <= 5e-3 + 5e-3 * n.abs(),
+                "arm joint {i}, row {row}: Jacobian {a} against finite difference {n}"
+            );
+        }
+    }
+    // The arm's first joint (waist) turns the EE about the base's z axis.
+    let z = s.base_rotation * Vector::Z;
+    let waist = Vector::new(jac[(3, 0)], jac[(4, 0)], jac[(5, 0)]);
+    assert!(
+        (waist - z).length() < 1e-4,
+        "waist axis {waist:?} against {z:?}"
+    );
+}

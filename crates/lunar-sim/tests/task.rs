@@ -1123,10 +1123,161 @@ fn arm_rate_actions_integrate_into_the_pd_target_by_hand() {
     p.step(&zero_actions(1)).expect("steps");
     assert_eq!(p.envs()[0].world().targets()[12..], default_q[12..]);
 
-    let mut bad = cfg;
+    // With a margin, the target stops 0.1 rad inside the soft range, at either end.
+    let mut inside = cfg.clone();
+    inside.arm_target_margin = 0.1;
+    let mut p = pool(inside, 1);
+    for (sign, end) in [(1.0f32, 1usize), (-1.0, 0)] {
+        let mut push = [0.0f32; ACTION_DIM];
+        push[12..].fill(sign * cfg.action_clip);
+        for _ in 0..80 {
+            p.step(&push).expect("steps");
+        }
+        let now = p.envs()[0].world().targets();
+        for j in 12..NUM_JOINTS {
+            let expected = soft[j][end] - sign * 0.1;
+            assert!(
+                close(now[j], expected, 1e-6),
+                "arm joint {j} stops 0.1 rad inside its soft range: {} against {expected}",
+                now[j]
+            );
+        }
+    }
+
+    let mut bad = cfg.clone();
     bad.arm_rate_scale = -1.0;
     assert!(bad
         .validate()
         .unwrap_err()
         .contains("arm_rate_scale must be >= 0"));
+    let mut bad = cfg;
+    bad.arm_target_margin = -0.1;
+    assert!(bad
+        .validate()
+        .unwrap_err()
+        .contains("arm_target_margin must be in 0..=0.5 rad"));
+}
+
+/// Proportional EE control through `arm_twist_scale`, the legs standing: env e's target is
+/// its EE's start pose moved by `offsets[e]` (m, base frame) and turned by `turns[e]`
+/// (rotation vector, rad), and the EE's velocity command is `gain` (1/s, position then
+/// orientation) × the observed EE error. Returns the final position (m) and orientation
+/// (rad) errors of each env.
+fn twist_servo(
+    cfg: TaskConfig,
+    offsets: &[Vector],
+    turns: &[Vector],
+    gain: [f32; 2],
+    steps: usize,
+) -> Vec<(f32, f32)> {
+    let [lin, ang] = cfg.arm_twist_scale;
+    let n = offsets.len();
+    let mut p = pool(cfg, n);
+    for (e, env) in p.envs_mut().iter_mut().enumerate() {
+        let base = env.world().base_pose().rotation;
+        let ee = env.world().ee_pose();
+        env.set_target(Pose::from_parts(
+            ee.translation + base * offsets[e],
+            Rotation::from_scaled_axis(base * turns[e]) * ee.rotation,
+        ));
+    }
+    let dim = p.obs_dim();
+    let mut action = zero_actions(n);
+    for _ in 0..steps {
+        p.step(&action).expect("steps");
+        let obs = p.observations();
+        for e in 0..n {
+            let err = &obs[e * dim + 261..e * dim + 267];
+            for i in 0..3 {
+                action[e * ACTION_DIM + 12 + i] = gain[0] * err[i] / lin;
+                action[e * ACTION_DIM + 15 + i] = gain[1] * err[3 + i] / ang;
+            }
+        }
+    }
+    p.envs()
+        .iter()
+        .map(|env| {
+            let ee = env.world().ee_pose();
+            let t = env.target();
+            (
+                (ee.translation - t.translation).length(),
+                rotation_angle(ee.rotation, t.rotation),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn ee_twist_actions_servo_the_ee_onto_a_target_within_reach() {
+    let mut cfg = flat_task();
+    cfg.noise.enabled = false;
+    cfg.randomization.enabled = false;
+    cfg.observe_ee_error = true;
+    cfg.arm_twist_scale = [0.25, 0.5];
+    cfg.arm_target_margin = 0.05;
+    let d = 0.1;
+    let offsets = [
+        Vector::new(d, 0.0, 0.0),
+        Vector::new(-d, 0.0, 0.0),
+        Vector::new(0.0, d, 0.0),
+        Vector::new(0.0, -d, 0.0),
+        Vector::new(0.0, 0.0, d),
+        Vector::new(0.0, 0.0, -d),
+        Vector::ZERO,
+        Vector::ZERO,
+        Vector::ZERO,
+    ];
+    let turns = [
+        Vector::ZERO,
+        Vector::ZERO,
+        Vector::ZERO,
+        Vector::ZERO,
+        Vector::ZERO,
+        Vector::ZERO,
+        Vector::new(0.3, 0.0, 0.0),
+        Vector::new(0.0, 0.3, 0.0),
+        Vector::new(0.0, 0.0, 0.3),
+    ];
+    // 3 s at 100 Hz with a gain of 4 /s: e^-12 of the start error would be left without
+    // the PD's lag, the base's sway and the damping.
+    let errors = twist_servo(cfg.clone(), &offsets, &turns, [4.0, 4.0], 300);
+    for (e, (pos, rot)) in errors.iter().enumerate() {
+        assert!(
+            *pos < 0.005 && rot.to_degrees() < 1.0,
+            "target {e}: {:.2} cm, {:.2} deg left",
+            pos * 100.0,
+            rot.to_degrees()
+        );
+    }
+
+    // Zero holds the target; a command far beyond the arm's speed moves each joint's
+    // target by at most half its speed limit × the policy step, and the fastest by that.
+    let limits = pool(cfg.clone(), 1).shared().limits;
+    let mut p = pool(cfg.clone(), 1);
+    let held = *p.envs()[0].world().targets();
+    p.step(&zero_actions(1)).expect("steps");
+    assert_eq!(
+        p.envs()[0].world().targets()[12..],
+        held[12..],
+        "zero holds"
+    );
+    let mut push = zero_actions(1);
+    push[12..].copy_from_slice(&[10.0, -10.0, 10.0, 10.0, 10.0, -10.0]);
+    p.step(&push).expect("steps");
+    let moved = p.envs()[0].world().targets();
+    let share: Vec<f32> = (12..NUM_JOINTS)
+        .map(|j| (moved[j] - held[j]).abs() / (0.5 * limits.velocity[j] * cfg.policy_dt()))
+        .collect();
+    assert!(share.iter().all(|s| *s <= 1.0 + 1e-4), "{share:?}");
+    assert!(share.iter().any(|s| *s > 1.0 - 1e-4), "{share:?}");
+
+    let mut both = cfg.clone();
+    both.arm_rate_scale = 1.0;
+    assert!(both.validate().unwrap_err().contains("exclude each other"));
+    let mut bad = cfg;
+    bad.arm_twist_scale = [-0.1, 0.5];
+    assert!(bad
+        .validate()
+        .unwrap_err()
+        .contains("arm_twist_scale must be >= 0"));
 }

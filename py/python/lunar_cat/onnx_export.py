@@ -331,6 +331,12 @@ class LunarPolicy:
                 "integrates into the PD targets; the graph's joint_targets assume offsets "
                 "from the default pose"
             )
+        if any(float(s) > 0 for s in task.get("arm_twist_scale", [0.0, 0.0])):
+            raise mismatch(
+                "its arm's actions are the EE's velocity (arm_twist_scale > 0), which the "
+                "deployment maps through the arm's Jacobian and integrates into the PD "
+                "targets; the graph's joint_targets assume offsets from the default pose"
+            )
         if not all(checks):
             raise mismatch(
                 "task_config has invalid decimation, dt, action scales, clip, gains or joint arrays"

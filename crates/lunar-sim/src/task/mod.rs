@@ -14,7 +14,7 @@ use rand_distr::{Distribution, StandardNormal};
 use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{WorldConfig, NUM_JOINTS, NUM_LEG_JOINTS};
+use crate::config::{WorldConfig, NUM_ARM_JOINTS, NUM_JOINTS, NUM_LEG_JOINTS};
 use crate::world::{heading, World, SCAN_POINTS};
 use command::{rotation_angle, sample_target, CommandConfig};
 use constraint::{
@@ -28,6 +28,16 @@ use reward::{
 
 /// Number of actions: one position offset per joint.
 pub const ACTION_DIM: usize = NUM_JOINTS;
+
+/// Damping λ of the arm's least-squares inverse kinematics (`arm_twist_scale`), in the
+/// twist's units. Why: near a singular posture (the arm stretched out) the plain
+/// pseudo-inverse asks for unbounded joint speeds; λ caps the gain at 1/(2λ) per axis.
+pub const ARM_IK_DAMPING: f32 = 0.05;
+
+/// Share of each arm joint's speed limit that `arm_twist_scale`'s joint speeds may use.
+/// Why: the PD lags a moving target and overshoots when it stops, so a target moving at
+/// the limit itself would break the joint-speed constraint.
+pub const ARM_TWIST_SPEED_SHARE: f32 = 0.5;
 
 /// Named slices of the observation vector, in order (all in the base frame).
 pub const OBS_LAYOUT: [(&str, Range<usize>); 10] = [
@@ -144,6 +154,20 @@ pub struct TaskConfig {
     /// servos' torque limits punish any jump (TRAINING_LOG §18), so the policies keep the arm
     /// still; integrated speeds move the target smoothly and let zero mean "hold".
     pub arm_rate_scale: f32,
+    /// With arm speed actions, how far inside the soft joint range the integrated PD target
+    /// stays, rad (0, the default, clamps it at the range itself). Why: a target parked on
+    /// the joint-position constraint's own limit holds the joint on it, and the PD overshoot
+    /// then breaks it (TRAINING_LOG §19).
+    pub arm_target_margin: f32,
+    /// When either is > 0, the arm's six actions are the EE's velocity in the base frame:
+    /// linear, m/s per unit action (actions 12..15, scale first), then angular, rad/s per
+    /// unit action (15..18, scale second). Damped least squares on the arm's Jacobian
+    /// ([`World::arm_ee_jacobian`], damping [`ARM_IK_DAMPING`]) turns that into joint
+    /// speeds, each capped at [`ARM_TWIST_SPEED_SHARE`] of its limit, which are integrated into the PD target as
+    /// with `arm_rate_scale` (which must then be 0). [0, 0], the default, is off. Why: with
+    /// the EE's error observed, the arm's best action is then close to a fixed multiple of
+    /// that error, which is far easier to learn than the arm's inverse kinematics.
+    pub arm_twist_scale: [f32; 2],
     /// Target sampling.
     pub command: CommandConfig,
     /// Reward terms.
@@ -172,6 +196,8 @@ impl Default for TaskConfig {
             action_scale_arm: 0.5,
             action_clip: 10.0,
             arm_rate_scale: 0.0,
+            arm_target_margin: 0.0,
+            arm_twist_scale: [0.0; 2],
             command: CommandConfig::default(),
             reward: RewardConfig::default(),
             constraints: ConstraintConfig::default(),
@@ -207,6 +233,16 @@ impl TaskConfig {
             return Err(
                 "action scales and arm_rate_scale must be >= 0, and action_clip > 0".into(),
             );
+        }
+        let [lin, ang] = self.arm_twist_scale;
+        if !(lin >= 0.0 && ang >= 0.0) {
+            return Err("arm_twist_scale must be >= 0".into());
+        }
+        if self.arm_twist() && self.arm_rate_scale > 0.0 {
+            return Err("arm_twist_scale and arm_rate_scale exclude each other".into());
+        }
+        if !(0.0..=0.5).contains(&self.arm_target_margin) {
+            return Err("arm_target_margin must be in 0..=0.5 rad".into());
         }
         let r = &self.randomization;
         let valid = (0.0..1.0).contains(&r.mass_fraction)
@@ -258,6 +294,17 @@ impl TaskConfig {
     /// Policy step, s.
     pub fn policy_dt(&self) -> f32 {
         self.world.dt * self.decimation as f32
+    }
+
+    /// Whether the arm's actions are the EE's velocity (`arm_twist_scale`).
+    pub fn arm_twist(&self) -> bool {
+        self.arm_twist_scale.iter().any(|s| *s > 0.0)
+    }
+
+    /// Whether the arm's PD target is integrated from speeds (joint or EE) rather than
+    /// set as an offset from the default pose each step.
+    pub fn arm_integrates(&self) -> bool {
+        self.arm_rate_scale > 0.0 || self.arm_twist()
     }
 
     /// Largest action delay in physics steps.
@@ -474,6 +521,30 @@ impl Env {
         };
     }
 
+    /// The arm's joint speeds, rad/s, that move the EE at the twist its actions command
+    /// (`arm_twist_scale`, base frame): damped least squares, q̇ = Jᵀ(JJᵀ + λ²I)⁻¹ẋ, each
+    /// each then capped at [`ARM_TWIST_SPEED_SHARE`] of the joint's speed limit.
+    fn arm_twist_speeds(&self, shared: &TaskShared) -> [f32; NUM_ARM_JOINTS] {
+        let [lin, ang] = shared.config.arm_twist_scale;
+        let a = &self.action[NUM_LEG_JOINTS..];
+        let rotation = self.world.base_pose().rotation;
+        let v = rotation * (lin * Vector::new(a[0], a[1], a[2]));
+        let w = rotation * (ang * Vector::new(a[3], a[4], a[5]));
+        let twist = nalgebra::Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z);
+        let jac = self.world.arm_ee_jacobian();
+        let damped = jac * jac.transpose()
+            + nalgebra::Matrix6::identity() * (ARM_IK_DAMPING * ARM_IK_DAMPING);
+        // JJᵀ + λ²I is symmetric positive definite, so Cholesky always succeeds for λ > 0.
+        let speeds = damped
+            .cholesky()
+            .map(|c| jac.transpose() * c.solve(&twist))
+            .unwrap_or_else(nalgebra::Vector6::zeros);
+        std::array::from_fn(|i| {
+            let cap = ARM_TWIST_SPEED_SHARE * shared.limits.velocity[NUM_LEG_JOINTS + i];
+            speeds[i].clamp(-cap, cap)
+        })
+    }
+
     /// One policy step: `action` (clipped, scaled, offset from the default
     /// pose) becomes the PD target, delayed by the drawn number of physics
     /// steps, for `decimation` physics steps. Does not reset; see
@@ -485,16 +556,26 @@ impl Env {
         for (j, a) in action.iter().enumerate().take(NUM_JOINTS) {
             self.action[j] = a.clamp(-cfg.action_clip, cfg.action_clip);
         }
-        let rate_step = cfg.arm_rate_scale * cfg.policy_dt();
-        for j in 0..NUM_JOINTS {
-            self.pd_target[j] = if j < NUM_LEG_JOINTS {
-                robot.default_q[j] + cfg.action_scale_legs * self.action[j]
-            } else if rate_step > 0.0 {
-                let [lo, hi] = shared.limits.soft_range[j];
-                (self.pd_target[j] + rate_step * self.action[j]).clamp(lo, hi)
+        for j in 0..NUM_LEG_JOINTS {
+            self.pd_target[j] = robot.default_q[j] + cfg.action_scale_legs * self.action[j];
+        }
+        if cfg.arm_integrates() {
+            let speeds = if cfg.arm_twist() {
+                self.arm_twist_speeds(shared)
             } else {
-                robot.default_q[j] + cfg.action_scale_arm * self.action[j]
+                std::array::from_fn(|i| cfg.arm_rate_scale * self.action[NUM_LEG_JOINTS + i])
             };
+            for (i, speed) in speeds.iter().enumerate() {
+                let j = NUM_LEG_JOINTS + i;
+                let [lo, hi] = shared.limits.soft_range[j];
+                let margin = cfg.arm_target_margin.min(0.5 * (hi - lo));
+                self.pd_target[j] =
+                    (self.pd_target[j] + speed * cfg.policy_dt()).clamp(lo + margin, hi - margin);
+            }
+        } else {
+            for j in NUM_LEG_JOINTS..NUM_JOINTS {
+                self.pd_target[j] = robot.default_q[j] + cfg.action_scale_arm * self.action[j];
+            }
         }
         let target = self.pd_target;
         let mut peak_foot_force: f32 = 0.0;
@@ -693,7 +774,7 @@ impl Env {
             out[27 + j] = w.qd()[j];
             out[45 + j] = self.action[j];
         }
-        if cfg.arm_rate_scale > 0.0 {
+        if cfg.arm_integrates() {
             for j in NUM_LEG_JOINTS..NUM_JOINTS {
                 out[45 + j] = self.pd_target[j] - cfg.world.robot.default_q[j];
             }
