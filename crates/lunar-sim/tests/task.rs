@@ -1239,16 +1239,29 @@ fn ee_twist_actions_servo_the_ee_onto_a_target_within_reach() {
         Vector::new(0.0, 0.0, 0.3),
     ];
     // 3 s at 100 Hz with a gain of 4 /s: e^-12 of the start error would be left without
-    // the PD's lag, the base's sway and the damping.
-    let errors = twist_servo(cfg.clone(), &offsets, &turns, [4.0, 4.0], 300);
-    for (e, (pos, rot)) in errors.iter().enumerate() {
-        assert!(
-            *pos < 0.005 && rot.to_degrees() < 1.0,
-            "target {e}: {:.2} cm, {:.2} deg left",
-            pos * 100.0,
-            rot.to_degrees()
-        );
+    // the PD's lag, the base's sway and the damping. The built-in servo does the same with
+    // the policy's actions at zero.
+    let mut servo = cfg.clone();
+    servo.arm_servo_gain = 4.0;
+    for (who, task, gain) in [
+        ("actions", cfg.clone(), [4.0, 4.0]),
+        ("built-in servo", servo.clone(), [0.0, 0.0]),
+    ] {
+        let errors = twist_servo(task, &offsets, &turns, gain, 300);
+        for (e, (pos, rot)) in errors.iter().enumerate() {
+            assert!(
+                *pos < 0.005 && rot.to_degrees() < 1.0,
+                "{who}, target {e}: {:.2} cm, {:.2} deg left",
+                pos * 100.0,
+                rot.to_degrees()
+            );
+        }
     }
+    servo.arm_twist_scale = [0.0; 2];
+    assert!(servo
+        .validate()
+        .unwrap_err()
+        .contains("needs arm_twist_scale > 0"));
 
     // Zero holds the target; a command far beyond the arm's speed moves each joint's
     // target by at most half its speed limit × the policy step, and the fastest by that.

@@ -168,6 +168,14 @@ pub struct TaskConfig {
     /// the EE's error observed, the arm's best action is then close to a fixed multiple of
     /// that error, which is far easier to learn than the arm's inverse kinematics.
     pub arm_twist_scale: [f32; 2],
+    /// With EE velocity actions, a proportional servo on the EE's pose error added to the
+    /// commanded velocity, 1/s: gain × error, its linear and angular parts each capped at
+    /// one unit action (`arm_twist_scale`). The policy's arm actions are then a residual on
+    /// it. 0, the default, is off. Why: the servo alone holds a reachable target to a few
+    /// mm (tested), so the policy's task is left to bringing the target within reach and
+    /// correcting the servo, which a model-based arm controller on a learned walking base
+    /// does too; it is a departure from the paper's end-to-end policy, reported as such.
+    pub arm_servo_gain: f32,
     /// Target sampling.
     pub command: CommandConfig,
     /// Reward terms.
@@ -198,6 +206,7 @@ impl Default for TaskConfig {
             arm_rate_scale: 0.0,
             arm_target_margin: 0.0,
             arm_twist_scale: [0.0; 2],
+            arm_servo_gain: 0.0,
             command: CommandConfig::default(),
             reward: RewardConfig::default(),
             constraints: ConstraintConfig::default(),
@@ -240,6 +249,9 @@ impl TaskConfig {
         }
         if self.arm_twist() && self.arm_rate_scale > 0.0 {
             return Err("arm_twist_scale and arm_rate_scale exclude each other".into());
+        }
+        if !(self.arm_servo_gain >= 0.0 && (self.arm_servo_gain == 0.0 || self.arm_twist())) {
+            return Err("arm_servo_gain must be >= 0, and needs arm_twist_scale > 0".into());
         }
         if !(0.0..=0.5).contains(&self.arm_target_margin) {
             return Err("arm_target_margin must be in 0..=0.5 rad".into());
@@ -521,15 +533,35 @@ impl Env {
         };
     }
 
+    /// The EE's pose error in the world frame: target − EE position, m, and the rotation
+    /// vector taking the EE's orientation to the target's (the short way round), rad.
+    fn ee_error(&self) -> (Vector, Vector) {
+        let ee = self.world.ee_pose();
+        let mut rel = self.target.rotation * ee.rotation.inverse();
+        if rel.w < 0.0 {
+            rel = -rel;
+        }
+        (
+            self.target.translation - ee.translation,
+            rel.to_scaled_axis(),
+        )
+    }
+
     /// The arm's joint speeds, rad/s, that move the EE at the twist its actions command
     /// (`arm_twist_scale`, base frame): damped least squares, q̇ = Jᵀ(JJᵀ + λ²I)⁻¹ẋ, each
     /// each then capped at [`ARM_TWIST_SPEED_SHARE`] of the joint's speed limit.
     fn arm_twist_speeds(&self, shared: &TaskShared) -> [f32; NUM_ARM_JOINTS] {
-        let [lin, ang] = shared.config.arm_twist_scale;
+        let cfg = &shared.config;
+        let [lin, ang] = cfg.arm_twist_scale;
         let a = &self.action[NUM_LEG_JOINTS..];
         let rotation = self.world.base_pose().rotation;
-        let v = rotation * (lin * Vector::new(a[0], a[1], a[2]));
-        let w = rotation * (ang * Vector::new(a[3], a[4], a[5]));
+        let mut v = rotation * (lin * Vector::new(a[0], a[1], a[2]));
+        let mut w = rotation * (ang * Vector::new(a[3], a[4], a[5]));
+        if cfg.arm_servo_gain > 0.0 {
+            let (position, turn) = self.ee_error();
+            v += (cfg.arm_servo_gain * position).clamp_length_max(lin);
+            w += (cfg.arm_servo_gain * turn).clamp_length_max(ang);
+        }
         let twist = nalgebra::Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z);
         let jac = self.world.arm_ee_jacobian();
         let damped = jac * jac.transpose()
@@ -794,13 +826,9 @@ impl Env {
         }
         out[257..261].copy_from_slice(&[q.w, q.x, q.y, q.z]);
         if cfg.observe_ee_error {
-            let ee = w.ee_pose();
-            put(out, 261, inv * (self.target.translation - ee.translation));
-            let mut rel = self.target.rotation * ee.rotation.inverse();
-            if rel.w < 0.0 {
-                rel = -rel;
-            }
-            put(out, 264, inv * rel.to_scaled_axis());
+            let (position, rotation) = self.ee_error();
+            put(out, 261, inv * position);
+            put(out, 264, inv * rotation);
         }
         let n = &cfg.noise;
         if n.enabled {
