@@ -18,13 +18,18 @@ import numpy as np
 from lunar_cat.onnx_export import JOINT_NAMES
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def probe_args(doc: str, envs: int, seed: int) -> argparse.Namespace:
+    """The command line of the probes: a policy file, and how many envs, steps and which seed."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("policy")
-    ap.add_argument("--envs", type=int, default=32)
+    ap.add_argument("--envs", type=int, default=envs)
     ap.add_argument("--steps", type=int, default=500)
-    ap.add_argument("--seed", type=int, default=123)
-    a = ap.parse_args()
+    ap.add_argument("--seed", type=int, default=seed)
+    return ap.parse_args()
+
+
+def main() -> None:
+    a = probe_args(__doc__, envs=32, seed=123)
     pol = lunar_cat.Policy.load(a.policy)
     task = tomllib.loads(pol.task_config)
     if task["noise"]["enabled"]:
