@@ -163,8 +163,9 @@ pub struct TaskConfig {
     /// linear, m/s per unit action (actions 12..15, scale first), then angular, rad/s per
     /// unit action (15..18, scale second). Damped least squares on the arm's Jacobian
     /// ([`World::arm_ee_jacobian`], damping [`ARM_IK_DAMPING`]) turns that into joint
-    /// speeds, each capped at [`ARM_TWIST_SPEED_SHARE`] of its limit, which are integrated into the PD target as
-    /// with `arm_rate_scale` (which must then be 0). [0, 0], the default, is off. Why: with
+    /// speeds, each capped at [`ARM_TWIST_SPEED_SHARE`] of its limit, which are integrated
+    /// into the PD target as with `arm_rate_scale` (which must then be 0). [0, 0], the
+    /// default, is off. Why: with
     /// the EE's error observed, the arm's best action is then close to a fixed multiple of
     /// that error, which is far easier to learn than the arm's inverse kinematics.
     pub arm_twist_scale: [f32; 2],
@@ -548,8 +549,9 @@ impl Env {
     }
 
     /// The arm's joint speeds, rad/s, that move the EE at the twist its actions command
-    /// (`arm_twist_scale`, base frame): damped least squares, q̇ = Jᵀ(JJᵀ + λ²I)⁻¹ẋ, each
-    /// each then capped at [`ARM_TWIST_SPEED_SHARE`] of the joint's speed limit.
+    /// (`arm_twist_scale`, base frame), plus the servo's (`arm_servo_gain`): damped least
+    /// squares, q̇ = Jᵀ(JJᵀ + λ²I)⁻¹ẋ, each then capped at [`ARM_TWIST_SPEED_SHARE`] of the
+    /// joint's speed limit.
     fn arm_twist_speeds(&self, shared: &TaskShared) -> [f32; NUM_ARM_JOINTS] {
         let cfg = &shared.config;
         let [lin, ang] = cfg.arm_twist_scale;
