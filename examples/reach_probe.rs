@@ -47,20 +47,16 @@ fn fk_error(world: &mut World, state: &RobotState, q: &[f32; NUM_JOINTS], target
 
 /// The final position error of each env's first episode, m, with `act` mapping
 /// the pool's observations to its actions.
-fn episode_errors(task: TaskConfig, mut act: impl FnMut(&[f32]) -> Vec<f32>) -> Vec<f32> {
+fn episode_errors(task: TaskConfig, act: impl FnMut(&[f32]) -> Vec<f32>) -> Vec<f32> {
+    let steps = task.episode_steps() + 1;
     let mut pool = EnvPool::new(task, ENVS, SEED).unwrap_or_else(|e| panic!("{e}"));
     pool.reset();
-    let mut errors = vec![None; ENVS];
-    while errors.iter().any(Option::is_none) {
-        let actions = act(pool.observations());
-        pool.step(&actions).unwrap_or_else(|e| panic!("{e}"));
-        for (e, info) in errors.iter_mut().zip(pool.finished()) {
-            if let (None, Some(info)) = (&e, info) {
-                *e = Some(info.final_position_error);
-            }
-        }
-    }
-    errors.into_iter().flatten().collect()
+    let infos = pool.first_episodes(steps, act, |_| {});
+    infos
+        .unwrap_or_else(|e| panic!("{e}"))
+        .iter()
+        .map(|info| info.final_position_error)
+        .collect()
 }
 
 /// Per episode: target distance from spawn, default-pose error, IK error

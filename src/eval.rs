@@ -240,30 +240,15 @@ pub fn run_eval(
     let started = Instant::now();
     let mut pool = EnvPool::new(task.clone(), opts.num_envs, opts.seed)?;
     let total = task.episode_steps();
-    let mut records: Vec<Option<EpisodeRecord>> = vec![None; opts.num_envs];
-    let mut remaining = opts.num_envs;
-    let mut step = 0;
-    while remaining > 0 {
-        let actions = policy.act(pool.observations()).to_vec();
-        pool.step(&actions)?;
-        for (record, info) in records.iter_mut().zip(pool.finished()) {
-            if let (None, Some(info)) = (&record, info) {
-                *record = Some(EpisodeRecord::from(info));
-                remaining -= 1;
-            }
-        }
-        step += 1;
-        progress(step.min(total), total);
-        if step > total + 1 {
-            return Err(format!(
-                "{remaining} episodes did not end within {total} steps"
-            ));
-        }
-    }
+    let episodes = pool.first_episodes(
+        total + 1,
+        |obs| policy.act(obs).to_vec(),
+        |step| progress(step.min(total), total),
+    )?;
     Ok(EvalReport {
         options: opts.clone(),
         task,
-        episodes: records.into_iter().flatten().collect(),
+        episodes: episodes.iter().map(EpisodeRecord::from).collect(),
         wall_s: started.elapsed().as_secs_f64(),
     })
 }

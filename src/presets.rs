@@ -84,7 +84,7 @@ fn resolve(files: &[&Table], name: &str, chain: &mut Vec<String>) -> Result<Tabl
 }
 
 /// Merges `over` into `base`: tables key by key, anything else replaced.
-fn merge(base: &mut Table, over: Table) {
+pub fn merge(base: &mut Table, over: Table) {
     for (key, value) in over {
         match (base.get_mut(&key), value) {
             (Some(Value::Table(b)), Value::Table(o)) => merge(b, o),

@@ -314,6 +314,41 @@ impl EnvPool {
         &self.finished
     }
 
+    /// Steps the pool with `act` (the pool's observations to its actions) until every env
+    /// has ended an episode, and returns each env's first episode, in env order;
+    /// `on_step` is told the number of policy steps taken after each. Errors if one has
+    /// not ended within `max_steps`. Why: evaluations and probes read one episode per
+    /// env from the same starting states, and an env's later episodes would bias them
+    /// towards the short ones.
+    pub fn first_episodes(
+        &mut self,
+        max_steps: usize,
+        mut act: impl FnMut(&[f32]) -> Vec<f32>,
+        mut on_step: impl FnMut(usize),
+    ) -> Result<Vec<EpisodeInfo>, String> {
+        let mut episodes: Vec<Option<EpisodeInfo>> = vec![None; self.envs.len()];
+        let mut remaining = episodes.len();
+        let mut step = 0;
+        while remaining > 0 {
+            if step >= max_steps {
+                return Err(format!(
+                    "{remaining} episodes did not end within {max_steps} steps"
+                ));
+            }
+            let actions = act(&self.obs);
+            self.step(&actions)?;
+            for (episode, info) in episodes.iter_mut().zip(&self.finished) {
+                if let (None, Some(info)) = (&episode, info) {
+                    *episode = Some(*info);
+                    remaining -= 1;
+                }
+            }
+            step += 1;
+            on_step(step);
+        }
+        Ok(episodes.into_iter().flatten().collect())
+    }
+
     /// The environments.
     pub fn envs(&self) -> &[Env] {
         &self.envs

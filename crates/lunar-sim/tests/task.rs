@@ -1158,6 +1158,60 @@ fn arm_rate_actions_integrate_into_the_pd_target_by_hand() {
         .contains("arm_target_margin must be in 0..=0.5 rad"));
 }
 
+/// The flat task, noise and DR off, with the EE's error observed and EE velocity actions
+/// of 0.25 m/s and 0.5 rad/s per unit, the arm's target kept 0.05 rad inside its range.
+fn twist_task() -> TaskConfig {
+    let mut cfg = flat_task();
+    cfg.noise.enabled = false;
+    cfg.randomization.enabled = false;
+    cfg.observe_ee_error = true;
+    cfg.arm_twist_scale = [0.25, 0.5];
+    cfg.arm_target_margin = 0.05;
+    cfg
+}
+
+#[test]
+fn position_first_servo_reaches_the_position_of_a_pose_whose_orientation_is_out_of_reach() {
+    let mut cfg = twist_task();
+    cfg.arm_servo_gain = 4.0;
+    // Positions 12 cm away along each base axis, each with the EE turned by 1.5 rad about
+    // one of them: the six joints cannot give both, so the joint solve trades position for
+    // orientation. Left out: 12 cm back with the EE pitched −1.5 rad, whose position
+    // neither solve reaches (3.8 and 4.0 cm, the wrist against its limit).
+    let d = 0.12;
+    let axes = [Vector::X, Vector::Y, Vector::Z];
+    let mut offsets = Vec::new();
+    let mut turns = Vec::new();
+    for offset in axes.iter().flat_map(|a| [d * *a, -d * *a]) {
+        for turn in [
+            1.5 * Vector::X,
+            1.5 * Vector::Y,
+            -1.5 * Vector::Y,
+            1.5 * Vector::Z,
+        ] {
+            if offset != -d * Vector::X || turn != -1.5 * Vector::Y {
+                offsets.push(offset);
+                turns.push(turn);
+            }
+        }
+    }
+    let joint = twist_servo(cfg.clone(), &offsets, &turns, [0.0; 2], 500);
+    cfg.arm_twist_position_first = true;
+    let first = twist_servo(cfg, &offsets, &turns, [0.0; 2], 500);
+    for (e, (pos, _)) in first.iter().enumerate() {
+        assert!(
+            *pos < 0.005,
+            "position first, target {e}: {:.2} cm left",
+            pos * 100.0
+        );
+    }
+    let traded = joint.iter().filter(|(pos, _)| *pos > 0.015).count();
+    assert!(
+        traded >= offsets.len() / 3,
+        "the joint solve should leave > 1.5 cm in many of these, not {traded}: {joint:?}"
+    );
+}
+
 /// Proportional EE control through `arm_twist_scale`, the legs standing: env e's target is
 /// its EE's start pose moved by `offsets[e]` (m, base frame) and turned by `turns[e]`
 /// (rotation vector, rad), and the EE's velocity command is `gain` (1/s, position then
@@ -1209,12 +1263,7 @@ fn twist_servo(
 
 #[test]
 fn ee_twist_actions_servo_the_ee_onto_a_target_within_reach() {
-    let mut cfg = flat_task();
-    cfg.noise.enabled = false;
-    cfg.randomization.enabled = false;
-    cfg.observe_ee_error = true;
-    cfg.arm_twist_scale = [0.25, 0.5];
-    cfg.arm_target_margin = 0.05;
+    let cfg = twist_task();
     let d = 0.1;
     let offsets = [
         Vector::new(d, 0.0, 0.0),
@@ -1243,9 +1292,12 @@ fn ee_twist_actions_servo_the_ee_onto_a_target_within_reach() {
     // the policy's actions at zero.
     let mut servo = cfg.clone();
     servo.arm_servo_gain = 4.0;
+    let mut position_first = servo.clone();
+    position_first.arm_twist_position_first = true;
     for (who, task, gain) in [
         ("actions", cfg.clone(), [4.0, 4.0]),
         ("built-in servo", servo.clone(), [0.0, 0.0]),
+        ("built-in servo, position first", position_first, [0.0, 0.0]),
     ] {
         let errors = twist_servo(task, &offsets, &turns, gain, 300);
         for (e, (pos, rot)) in errors.iter().enumerate() {
@@ -1262,6 +1314,12 @@ fn ee_twist_actions_servo_the_ee_onto_a_target_within_reach() {
         .validate()
         .unwrap_err()
         .contains("needs arm_twist_scale > 0"));
+    servo.arm_servo_gain = 0.0;
+    servo.arm_twist_position_first = true;
+    assert!(servo
+        .validate()
+        .unwrap_err()
+        .contains("arm_twist_position_first needs arm_twist_scale > 0"));
 
     // Zero holds the target; a command far beyond the arm's speed moves each joint's
     // target by at most half its speed limit × the policy step, and the fastest by that.

@@ -177,6 +177,16 @@ pub struct TaskConfig {
     /// correcting the servo, which a model-based arm controller on a learned walking base
     /// does too; it is a departure from the paper's end-to-end policy, reported as such.
     pub arm_servo_gain: f32,
+    /// With EE velocity actions, solve for the linear velocity first and give the angular
+    /// velocity only what the joint speeds left over can do (the null space of the linear
+    /// rows, each solve damped as above), leaving out any joint whose target sits on its
+    /// clamp and would be pushed further. false, the default, solves both together. Why:
+    /// where the target's pose is out of the arm's reach, the joint solve trades one against
+    /// the other, and with the servo's angular part saturated at a few degrees of error it
+    /// left the EE 12–21 cm off targets within 0.6 m of a standing robot, which the arm
+    /// reaches kinematically to 1–3 cm (TRAINING_LOG §21); the position is what the base
+    /// cannot make up for.
+    pub arm_twist_position_first: bool,
     /// Target sampling.
     pub command: CommandConfig,
     /// Reward terms.
@@ -208,6 +218,7 @@ impl Default for TaskConfig {
             arm_target_margin: 0.0,
             arm_twist_scale: [0.0; 2],
             arm_servo_gain: 0.0,
+            arm_twist_position_first: false,
             command: CommandConfig::default(),
             reward: RewardConfig::default(),
             constraints: ConstraintConfig::default(),
@@ -253,6 +264,9 @@ impl TaskConfig {
         }
         if !(self.arm_servo_gain >= 0.0 && (self.arm_servo_gain == 0.0 || self.arm_twist())) {
             return Err("arm_servo_gain must be >= 0, and needs arm_twist_scale > 0".into());
+        }
+        if self.arm_twist_position_first && !self.arm_twist() {
+            return Err("arm_twist_position_first needs arm_twist_scale > 0".into());
         }
         if !(0.0..=0.5).contains(&self.arm_target_margin) {
             return Err("arm_target_margin must be in 0..=0.5 rad".into());
@@ -408,6 +422,52 @@ pub struct StepResult {
     pub truncated: bool,
 }
 
+/// Damped least squares for an R-row task on the arm's joints: q̇ = Aᵀ(AAᵀ + λ²I)⁻¹b, with
+/// λ = [`ARM_IK_DAMPING`]. Why damped: near a singularity the plain pseudo-inverse asks for
+/// unbounded joint speeds.
+fn damped_least_squares<const R: usize>(
+    a: &nalgebra::SMatrix<f32, R, NUM_ARM_JOINTS>,
+    b: &nalgebra::SVector<f32, R>,
+) -> nalgebra::SVector<f32, NUM_ARM_JOINTS> {
+    let damped = a * a.transpose()
+        + nalgebra::SMatrix::<f32, R, R>::identity() * (ARM_IK_DAMPING * ARM_IK_DAMPING);
+    // AAᵀ + λ²I is symmetric positive definite, so Cholesky always succeeds for λ > 0.
+    damped
+        .cholesky()
+        .map(|c| a.transpose() * c.solve(b))
+        .unwrap_or_else(nalgebra::SVector::zeros)
+}
+
+/// Joint speeds that give the EE the linear velocity `v` (m/s) first, and the angular
+/// velocity `w` (rad/s) only within the null space of the linear rows of `jac`
+/// ([`World::arm_ee_jacobian`]): q̇₁ = J_v⁺v, q̇ = q̇₁ + N (J_ω N)⁺ (w − J_ω q̇₁), each ⁺ the
+/// damped least squares above (the task-priority scheme of Siciliano and Slotine, 1991).
+/// N is the exact projector onto the null space of J_v (from its SVD, singular values
+/// below [`ARM_IK_DAMPING`] counted as zero). Why exact: the damped one, I − J_v⁺J_v,
+/// lets the angular part leak λ²/(σ² + λ²) of its speed into the linear velocity, which
+/// held the EE centimetres off a reachable position in the probe (TRAINING_LOG §21).
+fn position_first_speeds(
+    jac: &nalgebra::SMatrix<f32, 6, NUM_ARM_JOINTS>,
+    v: &nalgebra::Vector3<f32>,
+    w: &nalgebra::Vector3<f32>,
+) -> nalgebra::SVector<f32, NUM_ARM_JOINTS> {
+    let linear: nalgebra::SMatrix<f32, 3, NUM_ARM_JOINTS> = jac.fixed_rows::<3>(0).into();
+    let angular: nalgebra::SMatrix<f32, 3, NUM_ARM_JOINTS> = jac.fixed_rows::<3>(3).into();
+    let first = damped_least_squares(&linear, v);
+    let mut null = nalgebra::SMatrix::<f32, NUM_ARM_JOINTS, NUM_ARM_JOINTS>::identity();
+    let svd = linear.svd(false, true);
+    if let Some(v_t) = svd.v_t {
+        for (k, sigma) in svd.singular_values.iter().enumerate() {
+            if *sigma > ARM_IK_DAMPING {
+                let row = v_t.row(k);
+                null -= row.transpose() * row;
+            }
+        }
+    }
+    let rest = w - angular * first;
+    first + null * damped_least_squares(&(angular * null), &rest)
+}
+
 impl Env {
     /// A new environment with its own RNG stream; call [`Env::reset`] before use.
     pub fn new(world: World, shared: &TaskShared, seed: u64) -> Self {
@@ -548,9 +608,18 @@ impl Env {
         )
     }
 
+    /// The clamp of joint `j`'s integrated arm target, rad: its soft range less
+    /// `arm_target_margin` at each end (at most half the range).
+    fn arm_target_bounds(&self, shared: &TaskShared, j: usize) -> [f32; 2] {
+        let [lo, hi] = shared.limits.soft_range[j];
+        let margin = shared.config.arm_target_margin.min(0.5 * (hi - lo));
+        [lo + margin, hi - margin]
+    }
+
     /// The arm's joint speeds, rad/s, that move the EE at the twist its actions command
     /// (`arm_twist_scale`, base frame), plus the servo's (`arm_servo_gain`): damped least
-    /// squares, q̇ = Jᵀ(JJᵀ + λ²I)⁻¹ẋ, each then capped at [`ARM_TWIST_SPEED_SHARE`] of the
+    /// squares, q̇ = Jᵀ(JJᵀ + λ²I)⁻¹ẋ (or the linear part first,
+    /// `arm_twist_position_first`), each then capped at [`ARM_TWIST_SPEED_SHARE`] of the
     /// joint's speed limit.
     fn arm_twist_speeds(&self, shared: &TaskShared) -> [f32; NUM_ARM_JOINTS] {
         let cfg = &shared.config;
@@ -564,15 +633,35 @@ impl Env {
             v += (cfg.arm_servo_gain * position).clamp_length_max(lin);
             w += (cfg.arm_servo_gain * turn).clamp_length_max(ang);
         }
-        let twist = nalgebra::Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z);
-        let jac = self.world.arm_ee_jacobian();
-        let damped = jac * jac.transpose()
-            + nalgebra::Matrix6::identity() * (ARM_IK_DAMPING * ARM_IK_DAMPING);
-        // JJᵀ + λ²I is symmetric positive definite, so Cholesky always succeeds for λ > 0.
-        let speeds = damped
-            .cholesky()
-            .map(|c| jac.transpose() * c.solve(&twist))
-            .unwrap_or_else(nalgebra::Vector6::zeros);
+        let mut jac = self.world.arm_ee_jacobian();
+        let v = nalgebra::Vector3::new(v.x, v.y, v.z);
+        let w = nalgebra::Vector3::new(w.x, w.y, w.z);
+        let speeds = if cfg.arm_twist_position_first {
+            // A joint whose target sits on its clamp and is asked to go further cannot
+            // move: solve again without it, so that the others make up its share.
+            let mut left_out = [false; NUM_ARM_JOINTS];
+            let mut speeds = position_first_speeds(&jac, &v, &w);
+            for _ in 0..NUM_ARM_JOINTS {
+                let mut blocked = false;
+                for i in 0..NUM_ARM_JOINTS {
+                    let [lo, hi] = self.arm_target_bounds(shared, NUM_LEG_JOINTS + i);
+                    let q = self.pd_target[NUM_LEG_JOINTS + i];
+                    let pushed = (q >= hi && speeds[i] > 0.0) || (q <= lo && speeds[i] < 0.0);
+                    if pushed && !left_out[i] {
+                        jac.set_column(i, &nalgebra::Vector6::zeros());
+                        (left_out[i], blocked) = (true, true);
+                    }
+                }
+                if !blocked {
+                    break;
+                }
+                speeds = position_first_speeds(&jac, &v, &w);
+            }
+            // A joint left out keeps only the rounding error of the SVD as its speed.
+            speeds
+        } else {
+            damped_least_squares(&jac, &nalgebra::Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z))
+        };
         std::array::from_fn(|i| {
             let cap = ARM_TWIST_SPEED_SHARE * shared.limits.velocity[NUM_LEG_JOINTS + i];
             speeds[i].clamp(-cap, cap)
@@ -601,10 +690,8 @@ impl Env {
             };
             for (i, speed) in speeds.iter().enumerate() {
                 let j = NUM_LEG_JOINTS + i;
-                let [lo, hi] = shared.limits.soft_range[j];
-                let margin = cfg.arm_target_margin.min(0.5 * (hi - lo));
-                self.pd_target[j] =
-                    (self.pd_target[j] + speed * cfg.policy_dt()).clamp(lo + margin, hi - margin);
+                let [lo, hi] = self.arm_target_bounds(shared, j);
+                self.pd_target[j] = (self.pd_target[j] + speed * cfg.policy_dt()).clamp(lo, hi);
             }
         } else {
             for j in NUM_LEG_JOINTS..NUM_JOINTS {

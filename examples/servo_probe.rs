@@ -1,0 +1,139 @@
+//! How much of a servo policy's final error is the arm servo's, and how much its
+//! learned parts add or take away? For 256 episodes of a policy's own task (seed
+//! 0, the paper's protocol, DR and noise on), it prints the final EE position and
+//! orientation errors, binned by the target's distance from the spawn point, for:
+//!
+//! - the policy, run deterministically;
+//! - the policy with its arm actions set to zero (the learned base, and the
+//!   arm servo alone, without the learned correction);
+//! - every action at zero (the legs hold the default pose: the servo alone, from
+//!   where the robot spawned).
+//!
+//! `cargo run --release --example servo_probe -- POLICY_FILE [OVERRIDE...]`
+//!
+//! Each OVERRIDE is a TOML line that replaces a key of the policy's task, e.g.
+//! `'arm_twist_position_first = true'` or `'arm_target_margin = 0.0'`: what that
+//! change alone does to the same policy and the same episodes. `--standing` (first)
+//! runs the last case only, for the task's servo alone.
+//!
+//! Meant for policies trained with `task.arm_servo_gain > 0` (docs/TASK.md);
+//! for others the last two rows are a policy without its arm and a robot that
+//! stands (TRAINING_LOG.md, section 21).
+
+use std::path::Path;
+
+use lunar_cat::policy_file::load_lunar_policy;
+use lunar_cat::presets::merge;
+use lunar_sim::config::NUM_LEG_JOINTS;
+use lunar_sim::env::EnvPool;
+use lunar_sim::task::{EpisodeInfo, TaskConfig, ACTION_DIM};
+use toml::Table;
+
+const ENVS: usize = 256;
+const SEED: u64 = 0;
+const BINS: [f32; 5] = [0.0, 0.3, 0.6, 0.9, 1.21];
+
+/// Per env, its first episode's (target distance m, position error m,
+/// orientation error rad, ended by a hard constraint), with `act` mapping the
+/// pool's observations to its actions.
+fn episodes(task: TaskConfig, act: impl FnMut(&[f32]) -> Vec<f32>) -> Vec<[f32; 4]> {
+    let steps = task.episode_steps() + 1;
+    let mut pool = EnvPool::new(task, ENVS, SEED).unwrap_or_else(|e| panic!("{e}"));
+    pool.reset();
+    let infos = pool.first_episodes(steps, act, |_| {});
+    let row = |info: &EpisodeInfo| {
+        [
+            info.target_distance,
+            info.final_position_error,
+            info.final_orientation_error,
+            info.terminated as u8 as f32,
+        ]
+    };
+    infos
+        .unwrap_or_else(|e| panic!("{e}"))
+        .iter()
+        .map(row)
+        .collect()
+}
+
+/// `task` with each TOML line of `overrides` merged over it (tables key by key).
+fn with_overrides(task: &TaskConfig, overrides: &[String]) -> Result<TaskConfig, String> {
+    let mut table = Table::try_from(task).map_err(|e| e.to_string())?;
+    for line in overrides {
+        let top: Table = toml::from_str(line).map_err(|e| format!("bad override {line:?}: {e}"))?;
+        merge(&mut table, top);
+    }
+    let task: TaskConfig = table.try_into().map_err(|e| format!("bad override: {e}"))?;
+    task.validate()?;
+    Ok(task)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let standing = args.first().is_some_and(|a| a == "--standing");
+    let Some((path, overrides)) = args[standing as usize..].split_first() else {
+        panic!("usage: servo_probe [--standing] POLICY_FILE [OVERRIDE...]");
+    };
+    let load = || {
+        let (policy, mut task) =
+            load_lunar_policy(Path::new(path), ENVS).unwrap_or_else(|e| panic!("{e}"));
+        task.command.use_paper_protocol();
+        let task = with_overrides(&task, overrides).unwrap_or_else(|e| panic!("{e}"));
+        (policy, task)
+    };
+    let (mut policy, task) = load();
+    let zero = episodes(task.clone(), |_| vec![0.0; ENVS * ACTION_DIM]);
+    let (full, legs_only) = if standing {
+        (zero.clone(), zero.clone())
+    } else {
+        let full = episodes(task.clone(), |obs| policy.act(obs).to_vec());
+        let (mut policy, _) = load();
+        let legs_only = episodes(task, |obs| {
+            let mut a = policy.act(obs).to_vec();
+            for env in a.chunks_mut(ACTION_DIM) {
+                env[NUM_LEG_JOINTS..].fill(0.0);
+            }
+            a
+        });
+        (full, legs_only)
+    };
+    println!("{ENVS} episodes (seed {SEED}), final error: position cm / orientation deg (bin means); ended early");
+    if standing {
+        println!("target distance (m) | n | all actions 0");
+    } else {
+        println!("target distance (m) | n | policy | policy, arm actions 0 | all actions 0");
+    }
+    let mut bins: Vec<[f32; 2]> = BINS.windows(2).map(|w| [w[0], w[1]]).collect();
+    bins.push([0.0, f32::INFINITY]);
+    for [lo, hi] in bins {
+        let sel: Vec<usize> = (0..ENVS)
+            .filter(|&i| full[i][0] >= lo && full[i][0] < hi)
+            .collect();
+        let cell = |rows: &[[f32; 4]]| {
+            let n = sel.len().max(1) as f32;
+            let mean = |k: usize| sel.iter().map(|&i| rows[i][k]).sum::<f32>() / n;
+            format!(
+                "{:.1} / {:.1}; {:.0} %",
+                100.0 * mean(1),
+                mean(2).to_degrees(),
+                100.0 * mean(3)
+            )
+        };
+        let label = if hi.is_finite() {
+            format!("{lo:.1}–{hi:.1}")
+        } else {
+            "all".into()
+        };
+        if standing {
+            println!("{label} | {} | {}", sel.len(), cell(&zero));
+        } else {
+            println!(
+                "{label} | {} | {} | {} | {}",
+                sel.len(),
+                cell(&full),
+                cell(&legs_only),
+                cell(&zero)
+            );
+        }
+    }
+}
