@@ -20,6 +20,7 @@
 
 use std::path::Path;
 
+use lunar_cat::eval::distance_bins;
 use lunar_cat::policy_file::load_lunar_policy;
 use lunar_cat::presets::preset;
 use lunar_sim::config::{JOINT_NAMES, NUM_JOINTS, NUM_LEG_JOINTS};
@@ -132,19 +133,10 @@ fn main() {
     println!(
         "target distance (m) | n | default pose | zero action, 10 s | policy, 10 s | arm IK | arm IK held 2 s | body contact while held"
     );
-    let mut bins: Vec<[f32; 2]> = BINS.windows(2).map(|w| [w[0], w[1]]).collect();
-    bins.push([0.0, f32::INFINITY]);
-    for [lo, hi] in bins {
-        let sel: Vec<usize> = (0..ENVS)
-            .filter(|&i| ik[i][0] >= lo && ik[i][0] < hi)
-            .collect();
+    let distances: Vec<f32> = ik.iter().map(|row| row[0]).collect();
+    for (label, sel) in distance_bins(&distances, &BINS) {
         let mean = |f: &dyn Fn(usize) -> f32| {
             100.0 * sel.iter().map(|&i| f(i)).sum::<f32>() / sel.len().max(1) as f32
-        };
-        let label = if hi.is_finite() {
-            format!("{lo:.1}–{hi:.1}")
-        } else {
-            "all".into()
         };
         let policy_cell = policy
             .as_ref()

@@ -22,6 +22,7 @@
 
 use std::path::Path;
 
+use lunar_cat::eval::distance_bins;
 use lunar_cat::policy_file::load_lunar_policy;
 use lunar_cat::presets::merge;
 use lunar_sim::config::NUM_LEG_JOINTS;
@@ -103,12 +104,8 @@ fn main() {
     } else {
         println!("target distance (m) | n | policy | policy, arm actions 0 | all actions 0");
     }
-    let mut bins: Vec<[f32; 2]> = BINS.windows(2).map(|w| [w[0], w[1]]).collect();
-    bins.push([0.0, f32::INFINITY]);
-    for [lo, hi] in bins {
-        let sel: Vec<usize> = (0..ENVS)
-            .filter(|&i| full[i][0] >= lo && full[i][0] < hi)
-            .collect();
+    let distances: Vec<f32> = full.iter().map(|row| row[0]).collect();
+    for (label, sel) in distance_bins(&distances, &BINS) {
         let cell = |rows: &[[f32; 4]]| {
             let n = sel.len().max(1) as f32;
             let mean = |k: usize| sel.iter().map(|&i| rows[i][k]).sum::<f32>() / n;
@@ -118,11 +115,6 @@ fn main() {
                 mean(2).to_degrees(),
                 100.0 * mean(3)
             )
-        };
-        let label = if hi.is_finite() {
-            format!("{lo:.1}–{hi:.1}")
-        } else {
-            "all".into()
         };
         if standing {
             println!("{label} | {} | {}", sel.len(), cell(&zero));

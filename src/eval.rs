@@ -82,6 +82,24 @@ pub fn override_world(
     Ok(())
 }
 
+/// The episodes in each bin of target distance: for each pair of neighbouring `edges`
+/// (m, rising), its label ("0.3–0.6") and the indices of the `distances` in [lo, hi),
+/// then "all" with every index. Why: the probes report errors by how far the target is,
+/// where walking and reaching part ways.
+pub fn distance_bins(distances: &[f32], edges: &[f32]) -> Vec<(String, Vec<usize>)> {
+    let select = |lo: f32, hi: f32| -> Vec<usize> {
+        (0..distances.len())
+            .filter(|&i| distances[i] >= lo && distances[i] < hi)
+            .collect()
+    };
+    let mut bins: Vec<(String, Vec<usize>)> = edges
+        .windows(2)
+        .map(|w| (format!("{:.1}–{:.1}", w[0], w[1]), select(w[0], w[1])))
+        .collect();
+    bins.push(("all".into(), (0..distances.len()).collect()));
+    bins
+}
+
 /// One evaluated episode.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct EpisodeRecord {
@@ -504,6 +522,20 @@ fn on_off(b: bool) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn distance_bins_split_by_target_distance_then_all() {
+        let bins = distance_bins(&[0.1, 0.5, 0.35, 0.3, 0.7], &[0.0, 0.3, 0.6]);
+        let want = [
+            ("0.0–0.3", vec![0]),
+            ("0.3–0.6", vec![1, 2, 3]),
+            ("all", vec![0, 1, 2, 3, 4]),
+        ];
+        assert_eq!(bins.len(), want.len());
+        for ((label, sel), (want_label, want_sel)) in bins.iter().zip(want) {
+            assert_eq!((label.as_str(), sel), (want_label, &want_sel));
+        }
+    }
 
     #[test]
     fn stats_by_hand() {
