@@ -75,36 +75,34 @@ fn main() {
     let Some((path, overrides)) = args[standing as usize..].split_first() else {
         panic!("usage: servo_probe [--standing] POLICY_FILE [OVERRIDE...]");
     };
-    let load = || {
-        let (policy, mut task) =
-            load_lunar_policy(Path::new(path), ENVS).unwrap_or_else(|e| panic!("{e}"));
-        task.command.use_paper_protocol();
-        let task = with_overrides(&task, overrides).unwrap_or_else(|e| panic!("{e}"));
-        (policy, task)
-    };
-    let (mut policy, task) = load();
-    let zero = episodes(task.clone(), |_| vec![0.0; ENVS * ACTION_DIM]);
-    let (full, legs_only) = if standing {
-        (zero.clone(), zero.clone())
-    } else {
-        let full = episodes(task.clone(), |obs| policy.act(obs).to_vec());
-        let (mut policy, _) = load();
-        let legs_only = episodes(task, |obs| {
+    let (mut policy, mut task) =
+        load_lunar_policy(Path::new(path), ENVS).unwrap_or_else(|e| panic!("{e}"));
+    task.command.use_paper_protocol();
+    let task = with_overrides(&task, overrides).unwrap_or_else(|e| panic!("{e}"));
+    // One seed and one task: every case draws the same targets, in env order.
+    let mut cases = Vec::new();
+    if !standing {
+        cases.push((
+            "policy",
+            episodes(task.clone(), |obs| policy.act(obs).to_vec()),
+        ));
+        let legs_only = episodes(task.clone(), |obs| {
             let mut a = policy.act(obs).to_vec();
             for env in a.chunks_mut(ACTION_DIM) {
                 env[NUM_LEG_JOINTS..].fill(0.0);
             }
             a
         });
-        (full, legs_only)
-    };
-    println!("{ENVS} episodes (seed {SEED}), final error: position cm / orientation deg (bin means); ended early");
-    if standing {
-        println!("target distance (m) | n | all actions 0");
-    } else {
-        println!("target distance (m) | n | policy | policy, arm actions 0 | all actions 0");
+        cases.push(("policy, arm actions 0", legs_only));
     }
-    let distances: Vec<f32> = full.iter().map(|row| row[0]).collect();
+    cases.push((
+        "all actions 0",
+        episodes(task, |_| vec![0.0; ENVS * ACTION_DIM]),
+    ));
+    println!("{ENVS} episodes (seed {SEED}), final error: position cm / orientation deg (bin means); ended early");
+    let names: Vec<&str> = cases.iter().map(|(name, _)| *name).collect();
+    println!("target distance (m) | n | {}", names.join(" | "));
+    let distances: Vec<f32> = cases[0].1.iter().map(|row| row[0]).collect();
     for (label, sel) in distance_bins(&distances, &BINS) {
         let cell = |rows: &[[f32; 4]]| {
             let n = sel.len().max(1) as f32;
@@ -116,16 +114,7 @@ fn main() {
                 100.0 * mean(3)
             )
         };
-        if standing {
-            println!("{label} | {} | {}", sel.len(), cell(&zero));
-        } else {
-            println!(
-                "{label} | {} | {} | {} | {}",
-                sel.len(),
-                cell(&full),
-                cell(&legs_only),
-                cell(&zero)
-            );
-        }
+        let cells: Vec<String> = cases.iter().map(|(_, rows)| cell(rows)).collect();
+        println!("{label} | {} | {}", sel.len(), cells.join(" | "));
     }
 }

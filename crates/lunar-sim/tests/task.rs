@@ -1177,7 +1177,7 @@ fn position_first_servo_reaches_the_position_of_a_pose_whose_orientation_is_out_
     // Positions 12 cm away along each base axis, each with the EE turned by 1.5 rad about
     // one of them: the six joints cannot give both, so the joint solve trades position for
     // orientation. Left out: 12 cm back with the EE pitched −1.5 rad, whose position
-    // neither solve reaches (3.8 and 4.0 cm, the wrist against its limit).
+    // neither solve reaches (3.8 and 4.0 cm left when written; why, I have not looked).
     let d = 0.12;
     let axes = [Vector::X, Vector::Y, Vector::Z];
     let mut offsets = Vec::new();

@@ -422,6 +422,14 @@ pub struct StepResult {
     pub truncated: bool,
 }
 
+/// The clamp of joint `j`'s integrated arm target, rad: its soft range less
+/// `arm_target_margin` at each end (at most half the range).
+fn arm_target_bounds(shared: &TaskShared, j: usize) -> [f32; 2] {
+    let [lo, hi] = shared.limits.soft_range[j];
+    let margin = shared.config.arm_target_margin.min(0.5 * (hi - lo));
+    [lo + margin, hi - margin]
+}
+
 /// Damped least squares for an R-row task on the arm's joints: q̇ = Aᵀ(AAᵀ + λ²I)⁻¹b, with
 /// λ = [`ARM_IK_DAMPING`]. Why damped: near a singularity the plain pseudo-inverse asks for
 /// unbounded joint speeds.
@@ -608,14 +616,6 @@ impl Env {
         )
     }
 
-    /// The clamp of joint `j`'s integrated arm target, rad: its soft range less
-    /// `arm_target_margin` at each end (at most half the range).
-    fn arm_target_bounds(&self, shared: &TaskShared, j: usize) -> [f32; 2] {
-        let [lo, hi] = shared.limits.soft_range[j];
-        let margin = shared.config.arm_target_margin.min(0.5 * (hi - lo));
-        [lo + margin, hi - margin]
-    }
-
     /// The arm's joint speeds, rad/s, that move the EE at the twist its actions command
     /// (`arm_twist_scale`, base frame), plus the servo's (`arm_servo_gain`): damped least
     /// squares, q̇ = Jᵀ(JJᵀ + λ²I)⁻¹ẋ (or the linear part first,
@@ -639,14 +639,18 @@ impl Env {
         let speeds = if cfg.arm_twist_position_first {
             // A joint whose target sits on its clamp and is asked to go further cannot
             // move: solve again without it, so that the others make up its share.
+            let at_clamp: [[bool; 2]; NUM_ARM_JOINTS] = std::array::from_fn(|i| {
+                let j = NUM_LEG_JOINTS + i;
+                let [lo, hi] = arm_target_bounds(shared, j);
+                [self.pd_target[j] <= lo, self.pd_target[j] >= hi]
+            });
             let mut left_out = [false; NUM_ARM_JOINTS];
             let mut speeds = position_first_speeds(&jac, &v, &w);
             for _ in 0..NUM_ARM_JOINTS {
                 let mut blocked = false;
                 for i in 0..NUM_ARM_JOINTS {
-                    let [lo, hi] = self.arm_target_bounds(shared, NUM_LEG_JOINTS + i);
-                    let q = self.pd_target[NUM_LEG_JOINTS + i];
-                    let pushed = (q >= hi && speeds[i] > 0.0) || (q <= lo && speeds[i] < 0.0);
+                    let [low, high] = at_clamp[i];
+                    let pushed = (high && speeds[i] > 0.0) || (low && speeds[i] < 0.0);
                     if pushed && !left_out[i] {
                         jac.set_column(i, &nalgebra::Vector6::zeros());
                         (left_out[i], blocked) = (true, true);
@@ -690,7 +694,7 @@ impl Env {
             };
             for (i, speed) in speeds.iter().enumerate() {
                 let j = NUM_LEG_JOINTS + i;
-                let [lo, hi] = self.arm_target_bounds(shared, j);
+                let [lo, hi] = arm_target_bounds(shared, j);
                 self.pd_target[j] = (self.pd_target[j] + speed * cfg.policy_dt()).clamp(lo, hi);
             }
         } else {
