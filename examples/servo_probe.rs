@@ -9,6 +9,9 @@
 //! - every action at zero (the legs hold the default pose: the servo alone, from
 //!   where the robot spawned).
 //!
+//! For each case it then counts the episodes that ended early by the first link
+//! to touch the terrain (TRAINING_LOG.md, section 22).
+//!
 //! `cargo run --release --example servo_probe -- POLICY_FILE [OVERRIDE...]`
 //!
 //! Each OVERRIDE is a TOML line that replaces a key of the policy's task, e.g.
@@ -20,6 +23,7 @@
 //! for others the last two rows are a policy without its arm and a robot that
 //! stands (TRAINING_LOG.md, section 21).
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use lunar_cat::eval::distance_bins;
@@ -34,27 +38,20 @@ const ENVS: usize = 256;
 const SEED: u64 = 0;
 const BINS: [f32; 5] = [0.0, 0.3, 0.6, 0.9, 1.21];
 
-/// Per env, its first episode's (target distance m, position error m,
-/// orientation error rad, ended by a hard constraint), with `act` mapping the
-/// pool's observations to its actions.
-fn episodes(task: TaskConfig, act: impl FnMut(&[f32]) -> Vec<f32>) -> Vec<[f32; 4]> {
+/// Per env, its first episode, with `act` mapping the pool's observations to its
+/// actions; and the robot's link names.
+fn episodes(
+    task: TaskConfig,
+    act: impl FnMut(&[f32]) -> Vec<f32>,
+) -> (Vec<EpisodeInfo>, Vec<String>) {
     let steps = task.episode_steps() + 1;
     let mut pool = EnvPool::new(task, ENVS, SEED).unwrap_or_else(|e| panic!("{e}"));
     pool.reset();
-    let infos = pool.first_episodes(steps, act, |_| {});
-    let row = |info: &EpisodeInfo| {
-        [
-            info.target_distance,
-            info.final_position_error,
-            info.final_orientation_error,
-            info.terminated as u8 as f32,
-        ]
-    };
-    infos
-        .unwrap_or_else(|e| panic!("{e}"))
-        .iter()
-        .map(row)
-        .collect()
+    let infos = pool
+        .first_episodes(steps, act, |_| {})
+        .unwrap_or_else(|e| panic!("{e}"));
+    let links = pool.envs()[0].world().template().model.links.iter();
+    (infos, links.map(|l| l.name.clone()).collect())
 }
 
 /// `task` with each TOML line of `overrides` merged over it (tables key by key).
@@ -102,19 +99,33 @@ fn main() {
     println!("{ENVS} episodes (seed {SEED}), final error: position cm / orientation deg (bin means); ended early");
     let names: Vec<&str> = cases.iter().map(|(name, _)| *name).collect();
     println!("target distance (m) | n | {}", names.join(" | "));
-    let distances: Vec<f32> = cases[0].1.iter().map(|row| row[0]).collect();
+    let distances: Vec<f32> = cases[0].1 .0.iter().map(|e| e.target_distance).collect();
     for (label, sel) in distance_bins(&distances, &BINS) {
-        let cell = |rows: &[[f32; 4]]| {
+        let cell = |infos: &[EpisodeInfo]| {
             let n = sel.len().max(1) as f32;
-            let mean = |k: usize| sel.iter().map(|&i| rows[i][k]).sum::<f32>() / n;
+            let mean = |f: &dyn Fn(&EpisodeInfo) -> f32| {
+                sel.iter().map(|&i| f(&infos[i])).sum::<f32>() / n
+            };
             format!(
                 "{:.1} / {:.1}; {:.0} %",
-                100.0 * mean(1),
-                mean(2).to_degrees(),
-                100.0 * mean(3)
+                100.0 * mean(&|e| e.final_position_error),
+                mean(&|e| e.final_orientation_error).to_degrees(),
+                100.0 * mean(&|e| e.terminated as u8 as f32)
             )
         };
-        let cells: Vec<String> = cases.iter().map(|(_, rows)| cell(rows)).collect();
+        let cells: Vec<String> = cases.iter().map(|(_, (infos, _))| cell(infos)).collect();
         println!("{label} | {} | {}", sel.len(), cells.join(" | "));
+    }
+    println!("\nepisodes ended early, by the first link to touch the terrain (none: another hard constraint)");
+    for (name, (infos, links)) in &cases {
+        let mut tally: BTreeMap<&str, usize> = BTreeMap::new();
+        for e in infos.iter().filter(|e| e.terminated) {
+            let link = e
+                .first_body_contact_link
+                .map_or("none", |l| links[l].as_str());
+            *tally.entry(link).or_default() += 1;
+        }
+        let counts: Vec<String> = tally.iter().map(|(l, n)| format!("{l} {n}")).collect();
+        println!("{name}: {}", counts.join(", "));
     }
 }

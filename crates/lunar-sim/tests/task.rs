@@ -104,36 +104,104 @@ fn approach_term_by_hand() {
     assert!(approach_reward(0.2, 0.0, &cfg) < 3e-3);
 }
 
+/// One env of `cfg` whose base stands at the origin at yaw 0.3 rad moving at 0.05 m/s along
+/// +x and 0.2 m/s along +y, with its target 2 m out along +x, 0.4 m up, turned by
+/// `rotation` of the EE's default orientation in the base frame.
+fn moving_base_and_target(cfg: TaskConfig, rotation: impl FnOnce(Rotation) -> Rotation) -> EnvPool {
+    let mut pool = EnvPool::new(cfg, 1, 3).unwrap();
+    let ee_default = pool.shared().ee_default;
+    let env = &mut pool.envs_mut()[0];
+    let world = env.world_mut();
+    let mut state = world.default_state(0.0, 0.0, 0.3);
+    state.base_linvel = Vector::new(0.05, 0.2, 0.0);
+    world.reset(&state);
+    env.set_target(Pose::from_parts(
+        Vector::new(2.0, 0.0, 0.4),
+        rotation(ee_default),
+    ));
+    pool
+}
+
+/// Env 0's approach term against 2 · gate · (its base speed towards `point`) / 0.2 m/s, by
+/// hand, for a base from [`moving_base_and_target`].
+fn assert_approach_towards(pool: &EnvPool, point: [f32; 2]) -> f32 {
+    let env = &pool.envs()[0];
+    let base = env.world().base_pose().translation;
+    let (dx, dy) = (point[0] - base.x, point[1] - base.y);
+    let d = (dx * dx + dy * dy).sqrt();
+    let towards = (0.05 * dx + 0.2 * dy) / d;
+    let (pos, rot) = env.ee_errors();
+    let approach = env.reward_terms(pool.shared(), pos, rot).approach;
+    let expected = 2.0 * base_gate(d, 0.6, 10.0) * towards / 0.2;
+    assert!(close(approach, expected, 1e-4), "{approach} vs {expected}");
+    approach
+}
+
 #[test]
 fn approach_term_reads_the_base_velocity_towards_the_target() {
     let mut cfg = flat_task();
     cfg.reward.approach_weight = 2.0;
-    let mut pool = EnvPool::new(cfg, 1, 3).unwrap();
-    {
-        let env = &mut pool.envs_mut()[0];
-        let world = env.world_mut();
-        let mut state = world.default_state(0.0, 0.0, 0.3);
-        // 0.05 m/s towards a target 2 m out along +x, 0.2 m/s across it.
-        state.base_linvel = Vector::new(0.05, 0.2, 0.0);
-        world.reset(&state);
-        env.set_target(Pose::from_parts(
-            Vector::new(2.0, 0.0, 0.4),
-            Rotation::IDENTITY,
-        ));
-    }
-    let env = &pool.envs()[0];
-    let base = env.world().base_pose().translation;
-    let d = ((2.0 - base.x).powi(2) + base.y.powi(2)).sqrt();
-    let (pos, rot) = env.ee_errors();
-    let terms = env.reward_terms(pool.shared(), pos, rot);
-    let towards = (0.05 * (2.0 - base.x) - 0.2 * base.y) / d;
-    let expected = 2.0 * base_gate(d, 0.6, 10.0) * towards / 0.2;
-    assert!(
-        close(terms.approach, expected, 1e-4),
-        "{} vs {expected}",
-        terms.approach
+    let pool = moving_base_and_target(cfg, |_| Rotation::IDENTITY);
+    let approach = assert_approach_towards(&pool, [2.0, 0.0]);
+    assert!(close(approach, 2.0 * 0.25, 0.02));
+}
+
+#[test]
+fn the_stance_offset_moves_the_point_the_base_walks_to_behind_the_target() {
+    let mut cfg = flat_task();
+    cfg.reward.approach_weight = 2.0;
+    assert_eq!(
+        cfg.reward.base_stance_offset, 0.0,
+        "off by default: the paper's d_base"
     );
-    assert!(close(terms.approach, 2.0 * 0.25, 0.02));
+    cfg.reward.base_stance_offset = 0.5;
+    // Faces +y: the stance point is 0.5 m short of the target along +y, at (2, -0.5).
+    let pool = moving_base_and_target(cfg, |ee_default| {
+        Rotation::from_rotation_z(std::f32::consts::FRAC_PI_2) * ee_default
+    });
+    let [sx, sy] = pool.envs()[0].stance_point(pool.shared());
+    assert!(close(sx, 2.0, 1e-5) && close(sy, -0.5, 1e-5), "{sx} {sy}");
+    assert_approach_towards(&pool, [2.0, -0.5]);
+}
+
+#[test]
+fn a_base_on_its_stance_point_earns_the_whole_gated_pose_term() {
+    let ee_default = EnvPool::new(flat_task(), 1, 3).unwrap().shared().ee_default;
+    // The target 1 m straight ahead of the spawned base, facing the base's heading: with the
+    // offset at 1 m the base stands on its stance point (d_base = 0, the gate shut), without
+    // it d_base = 1 m, 0.4 m beyond r = 0.6 m.
+    let pose_term = |offset: f32| {
+        let mut cfg = flat_task();
+        cfg.reward.base_stance_offset = offset;
+        cfg.reward.sigma_pos = 1.0;
+        let mut pool = EnvPool::new(cfg, 1, 3).unwrap();
+        let env = &mut pool.envs_mut()[0];
+        let base = env.world().base_pose();
+        let yaw = lunar_sim::world::heading(base.rotation);
+        let ahead = Vector::new(yaw.cos(), yaw.sin(), 0.0);
+        env.set_target(Pose::from_parts(
+            base.translation + ahead + Vector::new(0.0, 0.0, 0.1),
+            Rotation::from_rotation_z(yaw) * ee_default,
+        ));
+        let env = &pool.envs()[0];
+        let (pos, rot) = env.ee_errors();
+        let r_pose = pose_reward(pos * pos, rot, 1.0, 0.5);
+        (env.reward_terms(pool.shared(), pos, rot).pose, r_pose)
+    };
+    let (on_stance, r_pose) = pose_term(1.0);
+    let g = base_gate(0.0, 0.6, 10.0);
+    assert!(
+        close(on_stance, 5.0 * r_pose * (1.0 - g + g), 1e-5),
+        "{on_stance}"
+    );
+    let (at_target, r_pose) = pose_term(0.0);
+    let g = base_gate(1.0, 0.6, 10.0);
+    let by_hand = 5.0 * r_pose * ((1.0 - g) + g * (-0.4f32 / 0.5).exp());
+    assert!(
+        close(at_target, by_hand, 1e-3 * by_hand),
+        "{at_target} vs {by_hand}"
+    );
+    assert!(at_target < 0.5 * on_stance);
 }
 
 #[test]
@@ -1210,6 +1278,51 @@ fn position_first_servo_reaches_the_position_of_a_pose_whose_orientation_is_out_
         traded >= offsets.len() / 3,
         "the joint solve should leave > 1.5 cm in many of these, not {traded}: {joint:?}"
     );
+}
+
+#[test]
+fn a_residual_scale_of_zero_leaves_the_arm_to_the_servo() {
+    let mut cfg = twist_task();
+    cfg.arm_servo_gain = 4.0;
+    cfg.arm_twist_position_first = true;
+    // The arm's PD targets after 20 steps from the same start, with the arm's actions at
+    // zero and at ±3: equal when the residual is off, apart when it is on.
+    let arm_targets = |cfg: TaskConfig, arm_action: f32| {
+        let mut p = pool(cfg, 1);
+        let ee = p.envs()[0].world().ee_pose();
+        p.envs_mut()[0].set_target(Pose::from_parts(
+            ee.translation + Vector::new(0.1, 0.05, -0.05),
+            ee.rotation,
+        ));
+        let mut action = zero_actions(1);
+        for (i, a) in action[12..].iter_mut().enumerate() {
+            *a = if i % 2 == 0 { arm_action } else { -arm_action };
+        }
+        for _ in 0..20 {
+            p.step(&action).expect("steps");
+        }
+        p.envs()[0].world().targets()[12..].to_vec()
+    };
+    assert_ne!(arm_targets(cfg.clone(), 0.0), arm_targets(cfg.clone(), 3.0));
+    cfg.arm_residual_scale = 0.0;
+    let still = arm_targets(cfg.clone(), 0.0);
+    assert_eq!(still, arm_targets(cfg.clone(), 3.0));
+    // The servo still moves the arm towards its target.
+    assert_ne!(
+        still,
+        pool(cfg.clone(), 1).envs()[0].world().targets()[12..].to_vec()
+    );
+    cfg.arm_servo_gain = 0.0;
+    assert!(cfg
+        .validate()
+        .unwrap_err()
+        .contains("below 1 needs arm_servo_gain > 0"));
+    cfg.arm_servo_gain = 4.0;
+    cfg.arm_residual_scale = 1.5;
+    assert!(cfg
+        .validate()
+        .unwrap_err()
+        .contains("arm_residual_scale must be in 0..=1"));
 }
 
 /// Proportional EE control through `arm_twist_scale`, the legs standing: env e's target is

@@ -187,6 +187,12 @@ pub struct TaskConfig {
     /// reaches kinematically to 1–3 cm (TRAINING_LOG §21); the position is what the base
     /// cannot make up for.
     pub arm_twist_position_first: bool,
+    /// With the servo (`arm_servo_gain`), the share of the policy's arm actions that is
+    /// added to the servo's velocity: 1, the default, all of it; 0 leaves the arm to the
+    /// servo alone and the policy only the base. Why: on `arm-servo-pf` at 1600 the learned
+    /// correction costs 4 cm and 17° against the same policy with its arm actions at zero
+    /// (`servo_probe`, TRAINING_LOG §22).
+    pub arm_residual_scale: f32,
     /// Target sampling.
     pub command: CommandConfig,
     /// Reward terms.
@@ -219,6 +225,7 @@ impl Default for TaskConfig {
             arm_twist_scale: [0.0; 2],
             arm_servo_gain: 0.0,
             arm_twist_position_first: false,
+            arm_residual_scale: 1.0,
             command: CommandConfig::default(),
             reward: RewardConfig::default(),
             constraints: ConstraintConfig::default(),
@@ -267,6 +274,12 @@ impl TaskConfig {
         }
         if self.arm_twist_position_first && !self.arm_twist() {
             return Err("arm_twist_position_first needs arm_twist_scale > 0".into());
+        }
+        let residual = self.arm_residual_scale;
+        if !((0.0..=1.0).contains(&residual) && (residual == 1.0 || self.arm_servo_gain > 0.0)) {
+            return Err(
+                "arm_residual_scale must be in 0..=1, and below 1 needs arm_servo_gain > 0".into(),
+            );
         }
         if !(0.0..=0.5).contains(&self.arm_target_margin) {
             return Err("arm_target_margin must be in 0..=0.5 rad".into());
@@ -369,6 +382,10 @@ pub struct EpisodeInfo {
     /// Sum over the policy steps of the mechanical power Σ|q̇·τ| of the legs and of
     /// the arm at the end of each step, W (divide by `length` for the mean power).
     pub power_sums: [f32; 2],
+    /// The link (index into `RobotModel::links`) that pushed hardest on the terrain in the
+    /// first physics step with any body contact, if there was one. Why: body contact ends
+    /// the episode, and whether a leg or the reaching arm touched decides the fix.
+    pub first_body_contact_link: Option<usize>,
 }
 
 /// Facts shared by every environment of a pool.
@@ -626,8 +643,9 @@ impl Env {
         let [lin, ang] = cfg.arm_twist_scale;
         let a = &self.action[NUM_LEG_JOINTS..];
         let rotation = self.world.base_pose().rotation;
-        let mut v = rotation * (lin * Vector::new(a[0], a[1], a[2]));
-        let mut w = rotation * (ang * Vector::new(a[3], a[4], a[5]));
+        let share = cfg.arm_residual_scale;
+        let mut v = rotation * (share * lin * Vector::new(a[0], a[1], a[2]));
+        let mut w = rotation * (share * ang * Vector::new(a[3], a[4], a[5]));
         if cfg.arm_servo_gain > 0.0 {
             let (position, turn) = self.ee_error();
             v += (cfg.arm_servo_gain * position).clamp_length_max(lin);
@@ -717,8 +735,16 @@ impl Env {
                 .foot_forces()
                 .iter()
                 .fold(peak_foot_force, |m, f| m.max(*f));
-            body_contact_force =
-                body_contact_force.max(self.world.body_contact_forces().iter().sum());
+            let forces = self.world.body_contact_forces();
+            body_contact_force = body_contact_force.max(forces.iter().sum());
+            if self.episode.first_body_contact_link.is_none() {
+                self.episode.first_body_contact_link = forces
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, f)| **f > 0.0)
+                    .max_by(|a, b| a.1.total_cmp(b.1))
+                    .map(|(link, _)| link);
+            }
         }
         self.step += 1;
 
@@ -822,8 +848,25 @@ impl Env {
     /// the heading of target · ee_default⁻¹ (about the spawn heading plus the yaw of
     /// the sampled offset), so that facing it leaves the arm only the offset's roll and pitch.
     pub fn heading_error(&self, shared: &TaskShared) -> f32 {
-        let facing = heading(self.target.rotation * shared.ee_default.inverse());
-        wrap_angle(heading(self.world.base_pose().rotation) - facing)
+        wrap_angle(heading(self.world.base_pose().rotation) - self.facing(shared))
+    }
+
+    /// The yaw that faces the target orientation, rad: the heading of target · ee_default⁻¹.
+    fn facing(&self, shared: &TaskShared) -> f32 {
+        heading(self.target.rotation * shared.ee_default.inverse())
+    }
+
+    /// The horizontal point the base's distance d_base is measured to, m (world XY): the
+    /// target's position, moved `reward.base_stance_offset` back along [`Env::facing`].
+    pub fn stance_point(&self, shared: &TaskShared) -> [f32; 2] {
+        let t = self.target.translation;
+        let offset = shared.config.reward.base_stance_offset;
+        if offset == 0.0 {
+            // The paper's d_base, without a heading to compute every step.
+            return [t.x, t.y];
+        }
+        let (sin, cos) = self.facing(shared).sin_cos();
+        [t.x - offset * cos, t.y - offset * sin]
     }
 
     /// The weighted reward terms for the current state, given its EE position
@@ -833,12 +876,12 @@ impl Env {
         let w = &self.world;
         let e_pos2 = pos_err * pos_err;
         let base = w.base_pose().translation;
-        let t = self.target.translation;
-        let d_base = ((base.x - t.x).powi(2) + (base.y - t.y).powi(2)).sqrt();
+        let [sx, sy] = self.stance_point(shared);
+        let d_base = ((base.x - sx).powi(2) + (base.y - sy).powi(2)).sqrt();
         let r_pose = pose_reward(e_pos2, e_rot, cfg.sigma_pos, cfg.sigma_rot);
         let v = w.base_linvel();
         let speed_towards = if d_base > 0.0 {
-            (v.x * (t.x - base.x) + v.y * (t.y - base.y)) / d_base
+            (v.x * (sx - base.x) + v.y * (sy - base.y)) / d_base
         } else {
             0.0
         };

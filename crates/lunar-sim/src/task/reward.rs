@@ -37,6 +37,13 @@ pub struct RewardConfig {
     pub gate_steepness: f32,
     /// Length scale of r_base = exp(−(d_base − r)/scale), m.
     pub base_scale: f32,
+    /// Distance, m, by which the point that d_base is measured to (for the gate, r_base and
+    /// the approach term) lies behind the target's position, along the heading that faces
+    /// the target orientation. 0, the default, is the paper's d_base, to the target itself.
+    /// Why: a base anywhere within r of the target earns the whole gated term, but the arm
+    /// holds the target orientation only from a base that faces it with the target in
+    /// front, where the default posture puts the EE (0.32 m ahead of the base).
+    pub base_stance_offset: f32,
     /// Weight of the leg power term.
     pub power_legs_weight: f32,
     /// μ_legs of exp(−P_legs/μ), W.
@@ -145,6 +152,7 @@ impl Default for RewardConfig {
             base_radius: 0.6,
             gate_steepness: 10.0,
             base_scale: 0.5,
+            base_stance_offset: 0.0,
             power_legs_weight: 0.5,
             power_legs_scale: 450.0,
             power_arm_weight: 0.2,
@@ -191,6 +199,7 @@ impl RewardConfig {
             ("heading_weight", self.heading_weight),
             ("base_radius", self.base_radius),
             ("gate_steepness", self.gate_steepness),
+            ("base_stance_offset", self.base_stance_offset),
         ];
         check_bounded_below("reward", &weights, 0.0, true)?;
         let s = &self.sigma_schedule;
