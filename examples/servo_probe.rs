@@ -39,19 +39,13 @@ const SEED: u64 = 0;
 const BINS: [f32; 5] = [0.0, 0.3, 0.6, 0.9, 1.21];
 
 /// Per env, its first episode, with `act` mapping the pool's observations to its
-/// actions; and the robot's link names.
-fn episodes(
-    task: TaskConfig,
-    act: impl FnMut(&[f32]) -> Vec<f32>,
-) -> (Vec<EpisodeInfo>, Vec<String>) {
+/// actions.
+fn episodes(task: TaskConfig, act: impl FnMut(&[f32]) -> Vec<f32>) -> Vec<EpisodeInfo> {
     let steps = task.episode_steps() + 1;
     let mut pool = EnvPool::new(task, ENVS, SEED).unwrap_or_else(|e| panic!("{e}"));
     pool.reset();
-    let infos = pool
-        .first_episodes(steps, act, |_| {})
-        .unwrap_or_else(|e| panic!("{e}"));
-    let links = pool.envs()[0].world().template().model.links.iter();
-    (infos, links.map(|l| l.name.clone()).collect())
+    pool.first_episodes(steps, act, |_| {})
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// `task` with each TOML line of `overrides` merged over it (tables key by key).
@@ -94,12 +88,12 @@ fn main() {
     }
     cases.push((
         "all actions 0",
-        episodes(task, |_| vec![0.0; ENVS * ACTION_DIM]),
+        episodes(task.clone(), |_| vec![0.0; ENVS * ACTION_DIM]),
     ));
     println!("{ENVS} episodes (seed {SEED}), final error: position cm / orientation deg (bin means); ended early");
     let names: Vec<&str> = cases.iter().map(|(name, _)| *name).collect();
     println!("target distance (m) | n | {}", names.join(" | "));
-    let distances: Vec<f32> = cases[0].1 .0.iter().map(|e| e.target_distance).collect();
+    let distances: Vec<f32> = cases[0].1.iter().map(|e| e.target_distance).collect();
     for (label, sel) in distance_bins(&distances, &BINS) {
         let cell = |infos: &[EpisodeInfo]| {
             let n = sel.len().max(1) as f32;
@@ -113,16 +107,24 @@ fn main() {
                 100.0 * mean(&|e| e.terminated as u8 as f32)
             )
         };
-        let cells: Vec<String> = cases.iter().map(|(_, (infos, _))| cell(infos)).collect();
+        let cells: Vec<String> = cases.iter().map(|(_, infos)| cell(infos)).collect();
         println!("{label} | {} | {}", sel.len(), cells.join(" | "));
     }
     println!("\nepisodes ended early, by the first link to touch the terrain (none: another hard constraint)");
-    for (name, (infos, links)) in &cases {
+    // The robot's link names, in `RobotModel::links` order, from a one-env pool.
+    let pool = EnvPool::new(task, 1, SEED).unwrap_or_else(|e| panic!("{e}"));
+    let links: Vec<&str> = pool.envs()[0]
+        .world()
+        .template()
+        .model
+        .links
+        .iter()
+        .map(|l| l.name.as_str())
+        .collect();
+    for (name, infos) in &cases {
         let mut tally: BTreeMap<&str, usize> = BTreeMap::new();
         for e in infos.iter().filter(|e| e.terminated) {
-            let link = e
-                .first_body_contact_link
-                .map_or("none", |l| links[l].as_str());
+            let link = e.first_body_contact_link.map_or("none", |l| links[l]);
             *tally.entry(link).or_default() += 1;
         }
         let counts: Vec<String> = tally.iter().map(|(l, n)| format!("{l} {n}")).collect();

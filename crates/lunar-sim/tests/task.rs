@@ -105,8 +105,8 @@ fn approach_term_by_hand() {
 }
 
 /// One env of `cfg` whose base stands at the origin at yaw 0.3 rad moving at 0.05 m/s along
-/// +x and 0.2 m/s along +y, with its target 2 m out along +x, 0.4 m up, turned by
-/// `rotation` of the EE's default orientation in the base frame.
+/// +x and 0.2 m/s along +y, with its target 2 m out along +x, 0.4 m up, oriented as
+/// `rotation` makes of the EE's default orientation in the base frame.
 fn moving_base_and_target(cfg: TaskConfig, rotation: impl FnOnce(Rotation) -> Rotation) -> EnvPool {
     let mut pool = EnvPool::new(cfg, 1, 3).unwrap();
     let ee_default = pool.shared().ee_default;
@@ -189,11 +189,11 @@ fn a_base_on_its_stance_point_earns_the_whole_gated_pose_term() {
         (env.reward_terms(pool.shared(), pos, rot).pose, r_pose)
     };
     let (on_stance, r_pose) = pose_term(1.0);
+    // At d_base = 0, r_base = exp(0.6/0.5) is capped at 1, so the gate's two parts sum to 1.
     let g = base_gate(0.0, 0.6, 10.0);
-    assert!(
-        close(on_stance, 5.0 * r_pose * (1.0 - g + g), 1e-5),
-        "{on_stance}"
-    );
+    let r_base = (0.6f32 / 0.5).exp().min(1.0);
+    let by_hand = 5.0 * r_pose * ((1.0 - g) + g * r_base);
+    assert!(close(on_stance, by_hand, 1e-5), "{on_stance} vs {by_hand}");
     let (at_target, r_pose) = pose_term(0.0);
     let g = base_gate(1.0, 0.6, 10.0);
     let by_hand = 5.0 * r_pose * ((1.0 - g) + g * (-0.4f32 / 0.5).exp());

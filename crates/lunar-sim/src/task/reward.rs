@@ -40,9 +40,10 @@ pub struct RewardConfig {
     /// Distance, m, by which the point that d_base is measured to (for the gate, r_base and
     /// the approach term) lies behind the target's position, along the heading that faces
     /// the target orientation. 0, the default, is the paper's d_base, to the target itself.
-    /// Why: a base anywhere within r of the target earns the whole gated term, but the arm
-    /// holds the target orientation only from a base that faces it with the target in
-    /// front, where the default posture puts the EE (0.32 m ahead of the base).
+    /// Why it exists: a base anywhere within r of the target earns the whole gated term,
+    /// while the default posture gives the target orientation from a base that faces it
+    /// with the target 0.32 m ahead. Tried at 0.32 m, it made the reach and the orientation
+    /// worse (TRAINING_LOG §22).
     pub base_stance_offset: f32,
     /// Weight of the leg power term.
     pub power_legs_weight: f32,
