@@ -72,23 +72,7 @@ fn arm_ik(task: TaskConfig) -> Vec<[f32; 5]> {
         let spawn = env.world().robot_state();
         let world = env.world_mut();
         let default_error = fk_error(world, &spawn, &spawn.q, target);
-        let (mut q, mut best, mut step) = (spawn.q, default_error, 0.4f32);
-        while step > 1e-3 {
-            let mut improved = false;
-            for j in NUM_LEG_JOINTS..NUM_JOINTS {
-                for sign in [-1.0f32, 1.0] {
-                    let mut c = q;
-                    c[j] = (c[j] + sign * step).clamp(limits[j][0], limits[j][1]);
-                    let e = fk_error(world, &spawn, &c, target);
-                    if e < best {
-                        (best, q, improved) = (e, c, true);
-                    }
-                }
-            }
-            if !improved {
-                step *= 0.5;
-            }
-        }
+        let (q, best) = world.arm_search(&spawn, &limits, |ee| (ee.translation - target).length());
         world.reset(&spawn);
         world.set_targets(&q);
         let mut contact = false;

@@ -477,6 +477,42 @@ impl World {
         self.link_pose(m.ee_link) * m.ee_offset
     }
 
+    /// The arm joints that minimise `cost` of the EE pose with the robot at `state`,
+    /// searched kinematically: coordinate descent over the six arm joints within
+    /// `bounds` (rad), from `state.q`, in steps of 0.4 rad halved down to 1 mrad, each
+    /// pose put in place by [`World::reset`] (which leaves the world at the last one
+    /// tried). Returns the best joints (the legs' as in `state`) and their cost. Why:
+    /// the probes ask what the arm alone could do from a given stance.
+    pub fn arm_search(
+        &mut self,
+        state: &RobotState,
+        bounds: &[[f32; 2]; NUM_JOINTS],
+        cost: impl Fn(Pose) -> f32,
+    ) -> ([f32; NUM_JOINTS], f32) {
+        let mut at = |q: &[f32; NUM_JOINTS]| {
+            self.reset(&RobotState { q: *q, ..*state });
+            cost(self.ee_pose())
+        };
+        let (mut q, mut best, mut step) = (state.q, at(&state.q), 0.4f32);
+        while step > 1e-3 {
+            let mut improved = false;
+            for j in NUM_LEG_JOINTS..NUM_JOINTS {
+                for sign in [-1.0f32, 1.0] {
+                    let mut c = q;
+                    c[j] = (c[j] + sign * step).clamp(bounds[j][0], bounds[j][1]);
+                    let e = at(&c);
+                    if e < best {
+                        (best, q, improved) = (e, c, true);
+                    }
+                }
+            }
+            if !improved {
+                step *= 0.5;
+            }
+        }
+        (q, best)
+    }
+
     /// Jacobian of the EE frame's twist in the world (rows: linear velocity of the EE
     /// point, m/s, then angular velocity, rad/s) with respect to the arm's six joint speeds
     /// (columns, rad/s, joint order), the base held still. Read from the multibody's link

@@ -483,3 +483,28 @@ fn arm_ee_jacobian_matches_finite_differences_of_the_ee_pose() {
         "waist axis {waist:?} against {z:?}"
     );
 }
+
+#[test]
+fn the_arm_search_finds_the_joints_of_a_reachable_ee_position() {
+    let mut world = World::new(template(Gravity::Moon, TerrainPreset::Flat));
+    let start = floating(&mut world, 0.5);
+    // The EE's position with the arm's joints moved by known amounts, well inside their
+    // ranges: the search from the start must find a pose within 1 mm of it.
+    let mut moved = start;
+    for (j, dq) in (12..NUM_JOINTS).zip([0.4, -0.3, 0.35, 0.2, -0.25, 0.3]) {
+        moved.q[j] += dq;
+    }
+    world.reset(&moved);
+    let goal = world.ee_pose().translation;
+    let bounds = [[-3.0f32, 3.0]; NUM_JOINTS];
+    let (q, cost) = world.arm_search(&start, &bounds, |ee| (ee.translation - goal).length());
+    assert!(cost < 1e-3, "{} mm left", cost * 1e3);
+    assert_eq!(q[..12], start.q[..12], "the legs are not searched");
+    world.reset(&RobotState { q, ..start });
+    assert!((world.ee_pose().translation - goal).length() == cost);
+    // Bounds hold: with the waist pinned at its start, the search does not move it.
+    let mut pinned = bounds;
+    pinned[12] = [start.q[12], start.q[12]];
+    let (q, _) = world.arm_search(&start, &pinned, |ee| (ee.translation - goal).length());
+    assert_eq!(q[12], start.q[12]);
+}

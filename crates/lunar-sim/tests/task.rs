@@ -1265,6 +1265,7 @@ fn position_first_servo_reaches_the_position_of_a_pose_whose_orientation_is_out_
     }
     let joint = twist_servo(cfg.clone(), &offsets, &turns, [0.0; 2], 500);
     cfg.arm_twist_position_first = true;
+    let mut weighted = cfg.clone();
     let first = twist_servo(cfg, &offsets, &turns, [0.0; 2], 500);
     for (e, (pos, _)) in first.iter().enumerate() {
         assert!(
@@ -1277,6 +1278,45 @@ fn position_first_servo_reaches_the_position_of_a_pose_whose_orientation_is_out_
     assert!(
         traded >= offsets.len() / 3,
         "the joint solve should leave > 1.5 cm in many of these, not {traded}: {joint:?}"
+    );
+
+    // Within a slack of 3 cm the solve turns the EE alone: the position gives about that
+    // much for the orientation (the PD's lag carries it a little past the slack before the
+    // linear rows come back), and no target ends with more orientation error.
+    let mut slack = weighted.clone();
+    slack.arm_twist_position_slack = 0.03;
+    let slackened = twist_servo(slack, &offsets, &turns, [0.0; 2], 500);
+    for (e, (pos, rot)) in slackened.iter().enumerate() {
+        assert!(
+            *pos < 0.06 && *rot <= first[e].1 + 0.01,
+            "slack, target {e}: {:.2} cm and {:.1} deg against {:.1} deg without",
+            pos * 100.0,
+            rot.to_degrees(),
+            first[e].1.to_degrees()
+        );
+    }
+    let mean = |errors: &[(f32, f32)], part: fn(&(f32, f32)) -> f32| {
+        errors.iter().map(part).sum::<f32>() / errors.len() as f32
+    };
+    let (pos, rot) = (|e: &(f32, f32)| e.0, |e: &(f32, f32)| e.1);
+    assert!(
+        mean(&slackened, pos) < 0.035 && mean(&slackened, rot) < mean(&first, rot) - 0.03,
+        "slack: {:.2} cm and {:.1} deg on average against {:.1} deg without",
+        100.0 * mean(&slackened, pos),
+        mean(&slackened, rot).to_degrees(),
+        mean(&first, rot).to_degrees()
+    );
+
+    // With the orientation weighted at 0.2 m/rad the solve gives up position on the same
+    // poses. It was meant to buy orientation with it, but leaves as much (20.3° against
+    // 20.4° on average when written): what it does, not what it was for, is tested.
+    weighted.arm_twist_orientation_weight = 0.2;
+    let traded = twist_servo(weighted, &offsets, &turns, [0.0; 2], 500);
+    assert!(
+        mean(&traded, pos) > mean(&first, pos) + 0.005,
+        "weighted: {:.2} cm against {:.2} cm with the strict priority",
+        100.0 * mean(&traded, pos),
+        100.0 * mean(&first, pos)
     );
 }
 
@@ -1323,6 +1363,76 @@ fn a_residual_scale_of_zero_leaves_the_arm_to_the_servo() {
         .validate()
         .unwrap_err()
         .contains("arm_residual_scale must be in 0..=1"));
+}
+
+#[test]
+fn a_waiting_servo_holds_the_arm_while_the_base_is_far_from_the_target() {
+    let mut cfg = twist_task();
+    cfg.arm_servo_gain = 4.0;
+    cfg.arm_twist_position_first = true;
+    cfg.arm_residual_scale = 0.0;
+    // How far the arm's PD targets move in 20 steps towards a target `shift` (base frame)
+    // from the EE, and the base's distance from that target, m.
+    let arm_travel = |cfg: TaskConfig, shift: Vector| {
+        let mut p = pool(cfg, 1);
+        let start = p.envs()[0].world().targets()[12..].to_vec();
+        let ee = p.envs()[0].world().ee_pose();
+        let base = p.envs()[0].world().base_pose();
+        let target = ee.translation + base.rotation * shift;
+        p.envs_mut()[0].set_target(Pose::from_parts(target, ee.rotation));
+        let d_base = (target.x - base.translation.x).hypot(target.y - base.translation.y);
+        for _ in 0..20 {
+            p.step(&zero_actions(1)).expect("steps");
+        }
+        let now = p.envs()[0].world().targets()[12..].to_vec();
+        let travel = start
+            .iter()
+            .zip(&now)
+            .map(|(a, b)| (a - b).abs())
+            .sum::<f32>();
+        (travel, d_base)
+    };
+    let far = Vector::new(1.5, 0.0, 0.0);
+    let near = Vector::new(-0.1, 0.05, -0.05);
+    let (far_moves, far_d) = arm_travel(cfg.clone(), far);
+    let (near_moves, near_d) = arm_travel(cfg.clone(), near);
+    cfg.arm_servo_waits = true;
+    let (far_waits, _) = arm_travel(cfg.clone(), far);
+    let (near_waits, _) = arm_travel(cfg.clone(), near);
+    // The gate by hand: g = 1 / (1 + exp(-k (d - r))), the servo's share 1 - g.
+    let r = &cfg.reward;
+    let share = |d: f32| 1.0 - 1.0 / (1.0 + (-r.gate_steepness * (d - r.base_radius)).exp());
+    assert!(
+        far_d > 1.5 && share(far_d) < 1e-3,
+        "{far_d} m: share {}",
+        share(far_d)
+    );
+    assert!(
+        near_d < 0.5 && share(near_d) > 0.7,
+        "{near_d} m: share {}",
+        share(near_d)
+    );
+    assert!(
+        far_moves > 0.1,
+        "without waiting the arm reaches out: {far_moves} rad"
+    );
+    assert!(
+        far_waits < 2e-3 * far_moves,
+        "far, the arm holds: {far_waits} rad against {far_moves}"
+    );
+    // Near, the servo runs at about its share (the travel is not linear in the speed,
+    // so only loosely).
+    assert!(
+        near_waits > 0.5 * share(near_d) * near_moves && near_waits <= near_moves * 1.001,
+        "near, the arm reaches: {near_waits} rad against {near_moves}"
+    );
+    cfg.arm_servo_gain = 0.0;
+    cfg.arm_residual_scale = 1.0;
+    cfg.arm_twist_position_first = false;
+    assert!(cfg
+        .validate()
+        .unwrap_err()
+        .contains("arm_servo_waits needs arm_servo_gain > 0"));
 }
 
 /// Proportional EE control through `arm_twist_scale`, the legs standing: env e's target is
@@ -1407,10 +1517,13 @@ fn ee_twist_actions_servo_the_ee_onto_a_target_within_reach() {
     servo.arm_servo_gain = 4.0;
     let mut position_first = servo.clone();
     position_first.arm_twist_position_first = true;
+    let mut weighted = position_first.clone();
+    weighted.arm_twist_orientation_weight = 0.2;
     for (who, task, gain) in [
         ("actions", cfg.clone(), [4.0, 4.0]),
         ("built-in servo", servo.clone(), [0.0, 0.0]),
         ("built-in servo, position first", position_first, [0.0, 0.0]),
+        ("built-in servo, orientation weighted", weighted, [0.0, 0.0]),
     ] {
         let errors = twist_servo(task, &offsets, &turns, gain, 300);
         for (e, (pos, rot)) in errors.iter().enumerate() {
@@ -1433,6 +1546,19 @@ fn ee_twist_actions_servo_the_ee_onto_a_target_within_reach() {
         .validate()
         .unwrap_err()
         .contains("arm_twist_position_first needs arm_twist_scale > 0"));
+    servo.arm_twist_orientation_weight = 0.2;
+    servo.arm_twist_position_first = false;
+    assert!(servo
+        .validate()
+        .unwrap_err()
+        .contains("above 0 needs arm_twist_position_first"));
+    servo.arm_twist_orientation_weight = 0.0;
+    servo.arm_twist_position_slack = 0.03;
+    assert!(servo
+        .validate()
+        .unwrap_err()
+        .contains("above 0 needs arm_twist_position_first and arm_servo_gain"));
+    servo.arm_twist_position_slack = 0.0;
 
     // Zero holds the target; a command far beyond the arm's speed moves each joint's
     // target by at most half its speed limit × the policy step, and the fastest by that.

@@ -21,9 +21,9 @@ use constraint::{
     violations, ConstraintConfig, ConstraintInputs, JointLimits, HARD, NUM_CONSTRAINTS,
 };
 use reward::{
-    action_rate_reward, approach_reward, heading_reward, joint_power, orientation_reward,
-    pose_reward, position_reward, power_reward, task_reward, RewardConfig, RewardTerms,
-    REWARD_TERMS,
+    action_rate_reward, approach_reward, base_gate, heading_reward, joint_power,
+    orientation_reward, pose_reward, position_reward, power_reward, task_reward, RewardConfig,
+    RewardTerms, REWARD_TERMS,
 };
 
 /// Number of actions: one position offset per joint.
@@ -187,6 +187,28 @@ pub struct TaskConfig {
     /// reaches kinematically to 1–3 cm (TRAINING_LOG §21); the position is what the base
     /// cannot make up for.
     pub arm_twist_position_first: bool,
+    /// With `arm_twist_position_first`, metres of the EE's position the joint solve may give
+    /// for a radian of its orientation: 0, the default, keeps the strict priority (the
+    /// orientation only in the position's null space); k > 0 solves both rows together, the
+    /// angular ones weighted by k (m/rad), still leaving out the joints on their clamps.
+    /// Why it was tried: from the final stances of `arm-servo-pf-r0` at 3200, the arm alone
+    /// could take a pose within 3 cm and 8.1° in 43 % of the episodes (`pose_probe`,
+    /// TRAINING_LOG §23), where the strict priority keeps the position and leaves 40° of
+    /// orientation. It gives up the position without buying the orientation (tested).
+    pub arm_twist_orientation_weight: f32,
+    /// With `arm_twist_position_first` and the servo, the EE's distance from the target's
+    /// position, m, within which the joint solve drops the linear rows and turns the EE
+    /// alone: 0, the default, never. Why: it lets the position give up to this much for the
+    /// orientation, and no more, where the pose is out of reach (`pose_probe`, TRAINING_LOG
+    /// §23).
+    pub arm_twist_position_slack: f32,
+    /// With the servo, scale its velocity by 1 − g(d_base), the pose term's gate
+    /// (`reward.base_radius`, `reward.gate_steepness`): the arm holds its target while the
+    /// base is far from the target and reaches as it comes within r. false, the default,
+    /// servos all the time. Why: on `servo_pf_r0_tilt` at 3600, 24 of 75 early endings were
+    /// the arm touching the terrain with the base already rolled 56–60° (`contact_probe`,
+    /// TRAINING_LOG §23); an arm that reaches while the base walks moves its centre of mass.
+    pub arm_servo_waits: bool,
     /// With the servo (`arm_servo_gain`), the share of the policy's arm actions that is
     /// added to the servo's velocity: 1, the default, all of it; 0 leaves the arm to the
     /// servo alone and the policy only the base. Why: on `arm-servo-pf` at 1600 the learned
@@ -225,6 +247,9 @@ impl Default for TaskConfig {
             arm_twist_scale: [0.0; 2],
             arm_servo_gain: 0.0,
             arm_twist_position_first: false,
+            arm_twist_orientation_weight: 0.0,
+            arm_twist_position_slack: 0.0,
+            arm_servo_waits: false,
             arm_residual_scale: 1.0,
             command: CommandConfig::default(),
             reward: RewardConfig::default(),
@@ -274,6 +299,25 @@ impl TaskConfig {
         }
         if self.arm_twist_position_first && !self.arm_twist() {
             return Err("arm_twist_position_first needs arm_twist_scale > 0".into());
+        }
+        let slack = self.arm_twist_position_slack;
+        if !((0.0..=0.2).contains(&slack)
+            && (slack == 0.0 || (self.arm_twist_position_first && self.arm_servo_gain > 0.0)))
+        {
+            return Err(
+                "arm_twist_position_slack must be in 0..=0.2 m, and above 0 needs arm_twist_position_first and arm_servo_gain"
+                    .into(),
+            );
+        }
+        if self.arm_servo_waits && self.arm_servo_gain <= 0.0 {
+            return Err("arm_servo_waits needs arm_servo_gain > 0".into());
+        }
+        let k = self.arm_twist_orientation_weight;
+        if !((0.0..=10.0).contains(&k) && (k == 0.0 || self.arm_twist_position_first)) {
+            return Err(
+                "arm_twist_orientation_weight must be in 0..=10 m/rad, and above 0 needs arm_twist_position_first"
+                    .into(),
+            );
         }
         let residual = self.arm_residual_scale;
         if !((0.0..=1.0).contains(&residual) && (residual == 1.0 || self.arm_servo_gain > 0.0)) {
@@ -493,6 +537,24 @@ fn position_first_speeds(
     first + null * damped_least_squares(&(angular * null), &rest)
 }
 
+/// Joint speeds for the EE's linear velocity `v` (m/s) and angular velocity `w` (rad/s)
+/// solved together, the angular rows of `jac` and `w` weighted by `k` (m/rad): damped
+/// least squares on [J_v; k·J_ω] q̇ = [v; k·w]. Where the pose is out of reach it settles
+/// where a radian of orientation error costs as much as k metres of position error.
+fn weighted_twist_speeds(
+    jac: &nalgebra::SMatrix<f32, 6, NUM_ARM_JOINTS>,
+    v: &nalgebra::Vector3<f32>,
+    w: &nalgebra::Vector3<f32>,
+    k: f32,
+) -> nalgebra::SVector<f32, NUM_ARM_JOINTS> {
+    let mut a = *jac;
+    for mut row in a.fixed_rows_mut::<3>(3).row_iter_mut() {
+        row *= k;
+    }
+    let b = nalgebra::Vector6::new(v.x, v.y, v.z, k * w.x, k * w.y, k * w.z);
+    damped_least_squares(&a, &b)
+}
+
 impl Env {
     /// A new environment with its own RNG stream; call [`Env::reset`] before use.
     pub fn new(world: World, shared: &TaskShared, seed: u64) -> Self {
@@ -646,10 +708,18 @@ impl Env {
         let share = cfg.arm_residual_scale;
         let mut v = rotation * (share * lin * Vector::new(a[0], a[1], a[2]));
         let mut w = rotation * (share * ang * Vector::new(a[3], a[4], a[5]));
+        let mut within_slack = false;
         if cfg.arm_servo_gain > 0.0 {
             let (position, turn) = self.ee_error();
-            v += (cfg.arm_servo_gain * position).clamp_length_max(lin);
-            w += (cfg.arm_servo_gain * turn).clamp_length_max(ang);
+            within_slack = position.length() < cfg.arm_twist_position_slack;
+            let share = if cfg.arm_servo_waits {
+                let r = &cfg.reward;
+                1.0 - base_gate(self.base_distance(shared), r.base_radius, r.gate_steepness)
+            } else {
+                1.0
+            };
+            v += share * (cfg.arm_servo_gain * position).clamp_length_max(lin);
+            w += share * (cfg.arm_servo_gain * turn).clamp_length_max(ang);
         }
         let mut jac = self.world.arm_ee_jacobian();
         let v = nalgebra::Vector3::new(v.x, v.y, v.z);
@@ -662,8 +732,20 @@ impl Env {
                 let [lo, hi] = arm_target_bounds(shared, j);
                 [self.pd_target[j] <= lo, self.pd_target[j] >= hi]
             });
+            let k = cfg.arm_twist_orientation_weight;
+            let solve = |jac: &nalgebra::SMatrix<f32, 6, NUM_ARM_JOINTS>| {
+                if within_slack {
+                    let angular: nalgebra::SMatrix<f32, 3, NUM_ARM_JOINTS> =
+                        jac.fixed_rows::<3>(3).into();
+                    damped_least_squares(&angular, &w)
+                } else if k > 0.0 {
+                    weighted_twist_speeds(jac, &v, &w, k)
+                } else {
+                    position_first_speeds(jac, &v, &w)
+                }
+            };
             let mut left_out = [false; NUM_ARM_JOINTS];
-            let mut speeds = position_first_speeds(&jac, &v, &w);
+            let mut speeds = solve(&jac);
             for _ in 0..NUM_ARM_JOINTS {
                 let mut blocked = false;
                 for i in 0..NUM_ARM_JOINTS {
@@ -677,7 +759,7 @@ impl Env {
                 if !blocked {
                     break;
                 }
-                speeds = position_first_speeds(&jac, &v, &w);
+                speeds = solve(&jac);
             }
             // A joint left out keeps only the rounding error of the SVD as its speed.
             speeds
@@ -869,6 +951,14 @@ impl Env {
         [t.x - offset * cos, t.y - offset * sin]
     }
 
+    /// d_base: the base's horizontal distance from the point it walks to
+    /// ([`Env::stance_point`]), m.
+    pub fn base_distance(&self, shared: &TaskShared) -> f32 {
+        let base = self.world.base_pose().translation;
+        let [sx, sy] = self.stance_point(shared);
+        ((base.x - sx).powi(2) + (base.y - sy).powi(2)).sqrt()
+    }
+
     /// The weighted reward terms for the current state, given its EE position
     /// error (m) and orientation error (rad) from [`Env::ee_errors`].
     pub fn reward_terms(&self, shared: &TaskShared, pos_err: f32, e_rot: f32) -> RewardTerms {
@@ -877,7 +967,7 @@ impl Env {
         let e_pos2 = pos_err * pos_err;
         let base = w.base_pose().translation;
         let [sx, sy] = self.stance_point(shared);
-        let d_base = ((base.x - sx).powi(2) + (base.y - sy).powi(2)).sqrt();
+        let d_base = self.base_distance(shared);
         let r_pose = pose_reward(e_pos2, e_rot, cfg.sigma_pos, cfg.sigma_rot);
         let v = w.base_linvel();
         let speed_towards = if d_base > 0.0 {

@@ -1,0 +1,184 @@
+//! What is a policy doing when a link other than a foot first touches the
+//! terrain? For 256 episodes of the policy's own task (seed 0, the paper's
+//! protocol, DR and noise on, the policy run deterministically), it records the
+//! robot's state one policy step before each episode's first body contact, and
+//! prints, per link, the means of that state next to the same means over every
+//! step of every episode (TRAINING_LOG.md, section 23):
+//!
+//! - the base's pitch and roll (deg; pitch > 0 is nose down) and the share of
+//!   steps with either above the tilt constraint's 0.3 rad;
+//! - the base's height above the terrain under it and its horizontal speed;
+//! - the horizontal distance from the base to the target;
+//! - for a calf, its knee's height above the terrain and the calf joint's angle;
+//! - the seconds into the episode.
+//!
+//! `cargo run --release --example contact_probe -- POLICY_FILE`
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use lunar_cat::policy_file::load_lunar_policy;
+use lunar_sim::env::EnvPool;
+use lunar_sim::task::{roll_pitch, Env};
+
+const ENVS: usize = 256;
+const SEED: u64 = 0;
+/// The base-tilt constraint's limit, rad (SPEC §5).
+const TILT_LIMIT: f32 = 0.3;
+
+/// The state of one env before a step.
+#[derive(Clone, Copy, Default)]
+struct Snapshot {
+    pitch_deg: f32,
+    roll_deg: f32,
+    tilted: f32,
+    height: f32,
+    speed: f32,
+    target_distance: f32,
+    seconds: f32,
+    /// Knee height above the terrain (m) and calf angle (rad), per leg FL, FR, RL, RR.
+    knees: [[f32; 2]; 4],
+}
+
+impl Snapshot {
+    fn of(env: &Env, seconds: f32) -> Self {
+        let world = env.world();
+        let pose = world.base_pose();
+        let (roll, pitch) = roll_pitch(pose.rotation);
+        let v = world.base_linvel();
+        let target = env.target().translation;
+        let ground = world.ground();
+        let model = &world.template().model;
+        let mut knees = [[0.0; 2]; 4];
+        for (leg, prefix) in ["FL", "FR", "RL", "RR"].iter().enumerate() {
+            let calf = model
+                .links
+                .iter()
+                .position(|l| l.name == format!("{prefix}_calf"))
+                .expect("the Go2 has four calves");
+            let knee = world.link_pose(calf).translation;
+            knees[leg] = [
+                knee.z - ground.height_at(knee.x, knee.y),
+                world.q()[3 * leg + 2],
+            ];
+        }
+        Self {
+            pitch_deg: pitch.to_degrees(),
+            roll_deg: roll.to_degrees(),
+            tilted: (roll.abs() > TILT_LIMIT || pitch.abs() > TILT_LIMIT) as u8 as f32,
+            height: world.base_height(),
+            speed: v.x.hypot(v.y),
+            target_distance: (target.x - pose.translation.x).hypot(target.y - pose.translation.y),
+            seconds,
+            knees,
+        }
+    }
+}
+
+/// Running sums of snapshots.
+#[derive(Default)]
+struct Mean {
+    n: usize,
+    sum: Snapshot,
+}
+
+impl Mean {
+    fn add(&mut self, s: &Snapshot) {
+        self.n += 1;
+        let t = &mut self.sum;
+        t.pitch_deg += s.pitch_deg;
+        t.roll_deg += s.roll_deg;
+        t.tilted += s.tilted;
+        t.height += s.height;
+        t.speed += s.speed;
+        t.target_distance += s.target_distance;
+        t.seconds += s.seconds;
+        for (a, b) in t.knees.iter_mut().zip(&s.knees) {
+            a[0] += b[0];
+            a[1] += b[1];
+        }
+    }
+
+    /// One table row; `leg` picks the knee columns (None: the rear legs' mean).
+    fn row(&self, label: &str, leg: Option<usize>) -> String {
+        let n = self.n.max(1) as f32;
+        let t = &self.sum;
+        let knee = |k: usize| match leg {
+            Some(l) => t.knees[l][k] / n,
+            None => (t.knees[2][k] + t.knees[3][k]) / (2.0 * n),
+        };
+        format!(
+            "{label} | {} | {:.1} | {:.1} | {:.0} % | {:.3} | {:.3} | {:.2} | {:.3} | {:.2} | {:.1}",
+            self.n,
+            t.pitch_deg / n,
+            t.roll_deg / n,
+            100.0 * t.tilted / n,
+            t.height / n,
+            t.speed / n,
+            t.target_distance / n,
+            knee(0),
+            knee(1),
+            t.seconds / n,
+        )
+    }
+}
+
+fn main() {
+    let path = std::env::args()
+        .nth(1)
+        .expect("usage: contact_probe POLICY_FILE");
+    let (mut policy, mut task) =
+        load_lunar_policy(Path::new(&path), ENVS).unwrap_or_else(|e| panic!("{e}"));
+    task.command.use_paper_protocol();
+    let dt = task.policy_dt();
+    let max_steps = task.episode_steps() + 1;
+    let mut pool = EnvPool::new(task, ENVS, SEED).unwrap_or_else(|e| panic!("{e}"));
+    pool.reset();
+    let links: Vec<String> = pool.envs()[0]
+        .world()
+        .template()
+        .model
+        .links
+        .iter()
+        .map(|l| l.name.clone())
+        .collect();
+    let mut done = vec![false; ENVS];
+    let mut before = vec![Snapshot::default(); ENVS];
+    let mut every_step = Mean::default();
+    let mut by_link: BTreeMap<String, Mean> = BTreeMap::new();
+    for step in 0..max_steps {
+        if done.iter().all(|d| *d) {
+            break;
+        }
+        for (i, env) in pool.envs().iter().enumerate() {
+            if !done[i] {
+                before[i] = Snapshot::of(env, step as f32 * dt);
+                every_step.add(&before[i]);
+            }
+        }
+        let actions = policy.act(pool.observations()).to_vec();
+        pool.step(&actions).unwrap_or_else(|e| panic!("{e}"));
+        for (i, info) in pool.finished().iter().enumerate() {
+            if let (false, Some(info)) = (done[i], info) {
+                done[i] = true;
+                if let Some(link) = info.first_body_contact_link {
+                    by_link
+                        .entry(links[link].clone())
+                        .or_default()
+                        .add(&before[i]);
+                }
+            }
+        }
+    }
+    println!(
+        "{ENVS} episodes (seed {SEED}): the state one policy step before the first body contact"
+    );
+    println!("link | n | pitch deg | roll deg | tilt > 0.3 rad | base height m | speed m/s | to target m | knee height m | calf rad | s");
+    for (name, mean) in &by_link {
+        let leg = ["FL", "FR", "RL", "RR"]
+            .iter()
+            .position(|p| name.starts_with(p) && name.ends_with("calf"));
+        println!("{}", mean.row(name, leg));
+    }
+    println!("{}", every_step.row("every step (rear knees)", None));
+}

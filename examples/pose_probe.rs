@@ -1,0 +1,197 @@
+//! Is a servo policy's orientation error the base's doing or the arm's? For the
+//! episodes of 256 (seed 0, the paper's protocol, DR and noise on, the policy
+//! run deterministically) that run to the time limit, it takes the robot's state
+//! one policy step before the end and asks what the arm alone could do from there,
+//! with the base and legs held where they are: a kinematic inverse kinematics over
+//! the six arm joints within the servo's joint clamp (soft range less
+//! `arm_target_margin`), by coordinate descent from the final joints and from
+//! `STARTS` (or the third argument) random ones, forward kinematics through
+//! `World::reset`. Two costs:
+//!
+//! - position error + w · orientation error, w = `ROT_WEIGHT` m/rad or the second
+//!   argument: the best pose from that stance;
+//! - orientation error + 1 rad per centimetre of position error beyond 3 cm: is a
+//!   pose within stage 1's 4 cm and 8.1° there at all?
+//!
+//! It prints, by the target's distance from the spawn point, the episodes' own
+//! final errors, the best pose, and the shares of episodes within 4 cm and 8.1°
+//! for the policy and for the second search (TRAINING_LOG.md, section 23).
+//!
+//! `cargo run --release --example pose_probe -- POLICY_FILE [W [STARTS]]`
+
+use std::path::Path;
+
+use lunar_cat::eval::distance_bins;
+use lunar_cat::policy_file::load_lunar_policy;
+use lunar_sim::config::{NUM_JOINTS, NUM_LEG_JOINTS};
+use lunar_sim::env::EnvPool;
+use lunar_sim::task::command::rotation_angle;
+use lunar_sim::world::{RobotState, World};
+use rand::{Rng, SeedableRng};
+use rapier3d::prelude::Pose;
+
+const ENVS: usize = 256;
+const SEED: u64 = 0;
+const BINS: [f32; 5] = [0.0, 0.3, 0.6, 0.9, 1.21];
+/// Metres of position error worth one radian of orientation error in the IK's cost, by
+/// default: 5 cm a radian puts the position first without ignoring the orientation.
+const ROT_WEIGHT: f32 = 0.05;
+/// Random arm configurations the IK also starts from (local minima), by default.
+const STARTS: usize = 8;
+
+/// EE position (m) and orientation (rad) errors of `ee` against `target`.
+fn errors(ee: Pose, target: &Pose) -> [f32; 2] {
+    [
+        (ee.translation - target.translation).length(),
+        rotation_angle(ee.rotation, target.rotation),
+    ]
+}
+
+/// An episode that ran to the time limit: the state before its last step, the
+/// target's distance from the spawn point (m), and its own final position (m) and
+/// orientation (rad) errors.
+type Final = (RobotState, f32, [f32; 2]);
+
+/// [`World::arm_search`] from `q` on `cost` of the pose errors; returns the errors
+/// of the best joints found.
+fn descend(
+    world: &mut World,
+    state: &RobotState,
+    q: [f32; NUM_JOINTS],
+    bounds: &[[f32; 2]; NUM_JOINTS],
+    target: &Pose,
+    cost: &impl Fn([f32; 2]) -> f32,
+) -> [f32; 2] {
+    let start = RobotState { q, ..*state };
+    let (best, _) = world.arm_search(&start, bounds, |ee| cost(errors(ee, target)));
+    world.reset(&RobotState { q: best, ..*state });
+    errors(world.ee_pose(), target)
+}
+
+/// The best of [`descend`] from the state's own joints and from `starts` random ones.
+fn best_pose(
+    world: &mut World,
+    state: &RobotState,
+    bounds: &[[f32; 2]; NUM_JOINTS],
+    target: &Pose,
+    (rng, starts): (&mut impl Rng, usize),
+    cost: &impl Fn([f32; 2]) -> f32,
+) -> [f32; 2] {
+    let mut best = descend(world, state, state.q, bounds, target, cost);
+    for _ in 0..starts {
+        let mut q = state.q;
+        for j in NUM_LEG_JOINTS..NUM_JOINTS {
+            q[j] = rng.random_range(bounds[j][0]..=bounds[j][1]);
+        }
+        let e = descend(world, state, q, bounds, target, cost);
+        if cost(e) < cost(best) {
+            best = e;
+        }
+    }
+    best
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let Some(path) = args.first() else {
+        panic!("usage: pose_probe POLICY_FILE [W [STARTS]]");
+    };
+    let starts: usize = args.get(2).map_or(STARTS, |n| {
+        n.parse()
+            .unwrap_or_else(|e| panic!("STARTS must be a count: {e}"))
+    });
+    let rot_weight: f32 = args.get(1).map_or(ROT_WEIGHT, |w| {
+        w.parse()
+            .unwrap_or_else(|e| panic!("W must be a number, m/rad: {e}"))
+    });
+    let (mut policy, mut task) =
+        load_lunar_policy(Path::new(path), ENVS).unwrap_or_else(|e| panic!("{e}"));
+    task.command.use_paper_protocol();
+    let margin = task.arm_target_margin;
+    let max_steps = task.episode_steps() + 1;
+    let mut pool = EnvPool::new(task, ENVS, SEED).unwrap_or_else(|e| panic!("{e}"));
+    pool.reset();
+    let mut bounds = pool.shared().limits.soft_range;
+    for b in &mut bounds[NUM_LEG_JOINTS..] {
+        let m = margin.min(0.5 * (b[1] - b[0]));
+        *b = [b[0] + m, b[1] - m];
+    }
+    // Per env: the state before the last step, and then (target distance, own final
+    // errors) of its first episode if the time limit ended it.
+    let mut before: Vec<RobotState> = pool
+        .envs()
+        .iter()
+        .map(|e| e.world().robot_state())
+        .collect();
+    let mut ended: Vec<Option<Option<Final>>> = vec![None; ENVS];
+    for _ in 0..max_steps {
+        if ended.iter().all(Option::is_some) {
+            break;
+        }
+        for (i, env) in pool.envs().iter().enumerate() {
+            before[i] = env.world().robot_state();
+        }
+        let actions = policy.act(pool.observations()).to_vec();
+        pool.step(&actions).unwrap_or_else(|e| panic!("{e}"));
+        for (i, info) in pool.finished().iter().enumerate() {
+            if let (None, Some(info)) = (&ended[i], info) {
+                ended[i] = Some((!info.terminated).then_some((
+                    before[i],
+                    info.target_distance,
+                    [info.final_position_error, info.final_orientation_error],
+                )));
+            }
+        }
+    }
+    // The pool reset every env at its end, but the targets are drawn again only at
+    // the next end: read each env's first target from the episode seed instead.
+    let mut check =
+        EnvPool::new(pool.shared().config.clone(), ENVS, SEED).unwrap_or_else(|e| panic!("{e}"));
+    check.reset();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(SEED);
+    let mut rows = Vec::new();
+    for (i, env) in check.envs_mut().iter_mut().enumerate() {
+        let Some(Some((state, distance, own))) = ended[i] else {
+            continue;
+        };
+        let target = env.target();
+        let world = env.world_mut();
+        let weighted = |e: [f32; 2]| e[0] + rot_weight * e[1];
+        let best = best_pose(
+            world,
+            &state,
+            &bounds,
+            &target,
+            (&mut rng, starts),
+            &weighted,
+        );
+        // The smallest orientation error with the position within 3 cm (a penalty of
+        // 1 rad a centimetre beyond): can this stance give stage 1's pose at all?
+        let stage1 = |e: [f32; 2]| e[1] + 100.0 * (e[0] - 0.03).max(0.0);
+        let feasible = best_pose(world, &state, &bounds, &target, (&mut rng, starts), &stage1);
+        rows.push((distance, own, best, feasible));
+    }
+    println!(
+        "{} of {ENVS} episodes (seed {SEED}) ran to the time limit: final error position cm / orientation deg (bin means); IK cost weight {rot_weight} m/rad, {starts} random starts",
+        rows.len()
+    );
+    println!("target distance (m) | n | the policy | the arm's best from its final stance | within 4 cm and 8.1 deg: the policy; a pose exists");
+    let distances: Vec<f32> = rows.iter().map(|r| r.0).collect();
+    for (label, sel) in distance_bins(&distances, &BINS) {
+        let n = sel.len().max(1) as f32;
+        let mean = |f: &dyn Fn(usize) -> f32| sel.iter().map(|&i| f(i)).sum::<f32>() / n;
+        let stage1 = |e: [f32; 2]| (e[0] <= 0.04 && e[1] <= 8.1f32.to_radians()) as u8 as f32;
+        let own_within = mean(&|i| stage1(rows[i].1));
+        let within = mean(&|i| stage1(rows[i].3));
+        println!(
+            "{label} | {} | {:.1} / {:.1} | {:.1} / {:.1} | {:.0} %; {:.0} %",
+            sel.len(),
+            100.0 * mean(&|i| rows[i].1[0]),
+            mean(&|i| rows[i].1[1]).to_degrees(),
+            100.0 * mean(&|i| rows[i].2[0]),
+            mean(&|i| rows[i].2[1]).to_degrees(),
+            100.0 * own_within,
+            100.0 * within,
+        );
+    }
+}
