@@ -197,16 +197,16 @@ pub struct TaskConfig {
     /// orientation. It gives up the position without buying the orientation (tested).
     pub arm_twist_orientation_weight: f32,
     /// With `arm_twist_position_first` and the servo, the EE's distance from the target's
-    /// position, m, within which the joint solve drops the linear rows and turns the EE
-    /// alone: 0, the default, never. Why: it lets the position give up to this much for the
+    /// position, m, within which the joint solve drops the linear rows (the residual's
+    /// linear velocity with them) and turns the EE alone: 0, the default, never. Why: it lets the position give up to this much for the
     /// orientation, and no more, where the pose is out of reach (`pose_probe`, TRAINING_LOG
     /// §23).
     pub arm_twist_position_slack: f32,
     /// With the servo, scale its velocity by 1 − g(d_base), the pose term's gate
     /// (`reward.base_radius`, `reward.gate_steepness`): the arm holds its target while the
     /// base is far from the target and reaches as it comes within r. false, the default,
-    /// servos all the time. Why: on `servo_pf_r0_tilt` at 3600, 24 of 75 early endings were
-    /// the arm touching the terrain with the base already rolled 56–60° (`contact_probe`,
+    /// servos all the time. Why: on `servo_pf_r0_tilt` at 3600, 24 of 71 first body contacts
+    /// were the arm touching the terrain with the base already rolled 56–60° (`contact_probe`,
     /// TRAINING_LOG §23); an arm that reaches while the base walks moves its centre of mass.
     pub arm_servo_waits: bool,
     /// With the servo (`arm_servo_gain`), the share of the policy's arm actions that is
