@@ -41,27 +41,22 @@ struct Snapshot {
 }
 
 impl Snapshot {
-    fn of(env: &Env, seconds: f32) -> Self {
+    /// `env`'s state `seconds` into its episode; `calves` are the calf links' indices
+    /// (into `RobotModel::links`), FL, FR, RL, RR.
+    fn of(env: &Env, seconds: f32, calves: &[usize; 4]) -> Self {
         let world = env.world();
         let pose = world.base_pose();
         let (roll, pitch) = roll_pitch(pose.rotation);
         let v = world.base_linvel();
         let target = env.target().translation;
         let ground = world.ground();
-        let model = &world.template().model;
-        let mut knees = [[0.0; 2]; 4];
-        for (leg, prefix) in ["FL", "FR", "RL", "RR"].iter().enumerate() {
-            let calf = model
-                .links
-                .iter()
-                .position(|l| l.name == format!("{prefix}_calf"))
-                .expect("the Go2 has four calves");
-            let knee = world.link_pose(calf).translation;
-            knees[leg] = [
+        let knees = std::array::from_fn(|leg| {
+            let knee = world.link_pose(calves[leg]).translation;
+            [
                 knee.z - ground.height_at(knee.x, knee.y),
                 world.q()[3 * leg + 2],
-            ];
-        }
+            ]
+        });
         Self {
             pitch_deg: pitch.to_degrees(),
             roll_deg: roll.to_degrees(),
@@ -142,6 +137,12 @@ fn main() {
         .iter()
         .map(|l| l.name.clone())
         .collect();
+    let calves = ["FL", "FR", "RL", "RR"].map(|leg| {
+        links
+            .iter()
+            .position(|l| *l == format!("{leg}_calf"))
+            .expect("the Go2 has four calves")
+    });
     let mut done = vec![false; ENVS];
     let mut before = vec![Snapshot::default(); ENVS];
     let mut every_step = Mean::default();
@@ -152,7 +153,7 @@ fn main() {
         }
         for (i, env) in pool.envs().iter().enumerate() {
             if !done[i] {
-                before[i] = Snapshot::of(env, step as f32 * dt);
+                before[i] = Snapshot::of(env, step as f32 * dt, &calves);
                 every_step.add(&before[i]);
             }
         }

@@ -954,9 +954,10 @@ impl Env {
     /// d_base: the base's horizontal distance from the point it walks to
     /// ([`Env::stance_point`]), m.
     pub fn base_distance(&self, shared: &TaskShared) -> f32 {
-        let base = self.world.base_pose().translation;
-        let [sx, sy] = self.stance_point(shared);
-        ((base.x - sx).powi(2) + (base.y - sy).powi(2)).sqrt()
+        horizontal_distance(
+            self.world.base_pose().translation,
+            self.stance_point(shared),
+        )
     }
 
     /// The weighted reward terms for the current state, given its EE position
@@ -967,7 +968,7 @@ impl Env {
         let e_pos2 = pos_err * pos_err;
         let base = w.base_pose().translation;
         let [sx, sy] = self.stance_point(shared);
-        let d_base = self.base_distance(shared);
+        let d_base = horizontal_distance(base, [sx, sy]);
         let r_pose = pose_reward(e_pos2, e_rot, cfg.sigma_pos, cfg.sigma_rot);
         let v = w.base_linvel();
         let speed_towards = if d_base > 0.0 {
@@ -1096,6 +1097,11 @@ pub(crate) fn check_bounded_below(
         }
     }
     Ok(())
+}
+
+/// Horizontal distance from `p` to the point `xy`, m.
+fn horizontal_distance(p: Vector, [x, y]: [f32; 2]) -> f32 {
+    ((p.x - x).powi(2) + (p.y - y).powi(2)).sqrt()
 }
 
 /// Roll and pitch (rad) of a rotation, ZYX convention.
