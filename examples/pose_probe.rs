@@ -25,6 +25,7 @@ use lunar_cat::eval::distance_bins;
 use lunar_cat::policy_file::load_lunar_policy;
 use lunar_sim::config::{NUM_JOINTS, NUM_LEG_JOINTS};
 use lunar_sim::env::EnvPool;
+use lunar_sim::task::arm_target_bounds;
 use lunar_sim::task::command::rotation_angle;
 use lunar_sim::world::{RobotState, World};
 use rand::{Rng, SeedableRng};
@@ -47,10 +48,10 @@ fn errors(ee: Pose, target: &Pose) -> [f32; 2] {
     ]
 }
 
-/// An episode that ran to the time limit: the state before its last step, the
-/// target's distance from the spawn point (m), and its own final position (m) and
-/// orientation (rad) errors.
-type Final = (RobotState, f32, [f32; 2]);
+/// An episode that ran to the time limit: the state and the target before its last
+/// step, the target's distance from the spawn point (m), and its own final position
+/// (m) and orientation (rad) errors.
+type Final = (RobotState, Pose, f32, [f32; 2]);
 
 /// [`World::arm_search`] from `q` on `cost` of the pose errors; returns the errors
 /// of the best joints found.
@@ -107,21 +108,21 @@ fn main() {
     let (mut policy, mut task) =
         load_lunar_policy(Path::new(path), ENVS).unwrap_or_else(|e| panic!("{e}"));
     task.command.use_paper_protocol();
-    let margin = task.arm_target_margin;
     let max_steps = task.episode_steps() + 1;
     let mut pool = EnvPool::new(task, ENVS, SEED).unwrap_or_else(|e| panic!("{e}"));
     pool.reset();
+    // The servo's clamp on the arm; the legs are not searched.
     let mut bounds = pool.shared().limits.soft_range;
-    for b in &mut bounds[NUM_LEG_JOINTS..] {
-        let m = margin.min(0.5 * (b[1] - b[0]));
-        *b = [b[0] + m, b[1] - m];
+    for (j, b) in bounds.iter_mut().enumerate().skip(NUM_LEG_JOINTS) {
+        *b = arm_target_bounds(pool.shared(), j);
     }
-    // Per env: the state before the last step, and then (target distance, own final
-    // errors) of its first episode if the time limit ended it.
-    let mut before: Vec<RobotState> = pool
+    // Per env: the state and target before the last step, and then its first episode
+    // if the time limit ended it (the pool resets an env, and draws a new target, at
+    // the end of each episode).
+    let mut before: Vec<(RobotState, Pose)> = pool
         .envs()
         .iter()
-        .map(|e| e.world().robot_state())
+        .map(|e| (e.world().robot_state(), e.target()))
         .collect();
     let mut ended: Vec<Option<Option<Final>>> = vec![None; ENVS];
     for _ in 0..max_steps {
@@ -129,32 +130,27 @@ fn main() {
             break;
         }
         for (i, env) in pool.envs().iter().enumerate() {
-            before[i] = env.world().robot_state();
+            before[i] = (env.world().robot_state(), env.target());
         }
         let actions = policy.act(pool.observations()).to_vec();
         pool.step(&actions).unwrap_or_else(|e| panic!("{e}"));
         for (i, info) in pool.finished().iter().enumerate() {
             if let (None, Some(info)) = (&ended[i], info) {
                 ended[i] = Some((!info.terminated).then_some((
-                    before[i],
+                    before[i].0,
+                    before[i].1,
                     info.target_distance,
                     [info.final_position_error, info.final_orientation_error],
                 )));
             }
         }
     }
-    // The pool reset every env at its end, but the targets are drawn again only at
-    // the next end: read each env's first target from the episode seed instead.
-    let mut check =
-        EnvPool::new(pool.shared().config.clone(), ENVS, SEED).unwrap_or_else(|e| panic!("{e}"));
-    check.reset();
     let mut rng = rand::rngs::StdRng::seed_from_u64(SEED);
     let mut rows = Vec::new();
-    for (i, env) in check.envs_mut().iter_mut().enumerate() {
-        let Some(Some((state, distance, own))) = ended[i] else {
+    for (i, env) in pool.envs_mut().iter_mut().enumerate() {
+        let Some(Some((state, target, distance, own))) = ended[i] else {
             continue;
         };
-        let target = env.target();
         let world = env.world_mut();
         let weighted = |e: [f32; 2]| e[0] + rot_weight * e[1];
         let best = best_pose(

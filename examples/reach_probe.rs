@@ -26,8 +26,7 @@ use lunar_cat::presets::preset;
 use lunar_sim::config::{JOINT_NAMES, NUM_JOINTS, NUM_LEG_JOINTS};
 use lunar_sim::env::EnvPool;
 use lunar_sim::task::{TaskConfig, ACTION_DIM, OBS_LAYOUT};
-use lunar_sim::world::{RobotState, World};
-use rapier3d::prelude::Vector;
+use rapier3d::prelude::Pose;
 
 const ENVS: usize = 256;
 const SEED: u64 = 0;
@@ -37,14 +36,6 @@ const BINS: [f32; 5] = [0.0, 0.3, 0.6, 0.9, 1.21];
 const SPREAD_STEP: usize = 250;
 /// Start of the arm joints' offsets from the default pose in the observation.
 const ARM_OFFSETS: usize = OBS_LAYOUT[3].1.start + NUM_LEG_JOINTS;
-
-/// EE position error, m, with the world reset to `q` at the base state `state`.
-fn fk_error(world: &mut World, state: &RobotState, q: &[f32; NUM_JOINTS], target: Vector) -> f32 {
-    let mut s = *state;
-    s.q = *q;
-    world.reset(&s);
-    (world.ee_pose().translation - target).length()
-}
 
 /// The final position error of each env's first episode, m, with `act` mapping
 /// the pool's observations to its actions.
@@ -71,8 +62,10 @@ fn arm_ik(task: TaskConfig) -> Vec<[f32; 5]> {
         let target = env.target().translation;
         let spawn = env.world().robot_state();
         let world = env.world_mut();
-        let default_error = fk_error(world, &spawn, &spawn.q, target);
-        let (q, best) = world.arm_search(&spawn, &limits, |ee| (ee.translation - target).length());
+        let error = |ee: Pose| (ee.translation - target).length();
+        world.reset(&spawn);
+        let default_error = error(world.ee_pose());
+        let (q, best) = world.arm_search(&spawn, &limits, error);
         world.reset(&spawn);
         world.set_targets(&q);
         let mut contact = false;

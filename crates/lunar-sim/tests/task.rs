@@ -605,6 +605,44 @@ fn upside_down_trunk_down_and_hops_trigger_the_hard_constraints() {
 }
 
 #[test]
+fn the_first_body_contact_names_a_link_that_touched() {
+    // Env 0 stands at its spawn; env 1 rests its trunk on the ground, its legs through
+    // it; env 2 flies (a hard constraint, no contact). One policy step each, without the
+    // pool's reset, so the last physics step's forces can be read.
+    let mut p = pool(flat_task(), 3);
+    {
+        let w = p.envs_mut()[1].world_mut();
+        let mut s = w.default_state(0.0, 0.0, 0.0);
+        s.base_position.z = 0.06;
+        w.reset(&s);
+        let w = p.envs_mut()[2].world_mut();
+        let mut s = w.default_state(0.0, 0.0, 0.0);
+        s.base_position.z = 0.9;
+        s.base_linvel = Vector::new(0.0, 0.0, 1.0);
+        w.reset(&s);
+    }
+    // The pool's shared facts, rebuilt, so that its envs can be stepped one by one.
+    let template = p.envs()[0].world().template().clone();
+    let shared = lunar_sim::env::task_shared(p.shared().config.clone(), &template);
+    for env in p.envs_mut() {
+        env.step(&[0.0; ACTION_DIM], &shared);
+    }
+    let envs = p.envs();
+    assert_eq!(envs[0].episode().first_body_contact_link, None, "standing");
+    assert_eq!(envs[2].episode().first_body_contact_link, None, "flying");
+    let link = envs[1]
+        .episode()
+        .first_body_contact_link
+        .expect("the trunk on the ground touches");
+    let forces = envs[1].world().body_contact_forces();
+    assert!(
+        forces[link] > 0.0,
+        "link {link} ({}) still pushes on the ground: {forces:?}",
+        envs[1].world().template().model.links[link].name
+    );
+}
+
+#[test]
 fn command_sampler_covers_the_cylinder_band_and_angles() {
     let mut p = pool(flat_task(), 1);
     let shared_ee = p.shared().ee_default;

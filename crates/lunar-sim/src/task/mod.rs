@@ -198,9 +198,9 @@ pub struct TaskConfig {
     pub arm_twist_orientation_weight: f32,
     /// With `arm_twist_position_first` and the servo, the EE's distance from the target's
     /// position, m, within which the joint solve drops the linear rows (the residual's
-    /// linear velocity with them) and turns the EE alone: 0, the default, never. Why: it lets the position give up to this much for the
-    /// orientation, and no more, where the pose is out of reach (`pose_probe`, TRAINING_LOG
-    /// §23).
+    /// linear velocity with them) and turns the EE alone: 0, the default, never. Why: it
+    /// lets the position give up to this much for the orientation, and no more, where the
+    /// pose is out of reach (`pose_probe`, TRAINING_LOG §23).
     pub arm_twist_position_slack: f32,
     /// With the servo, scale its velocity by 1 − g(d_base), the pose term's gate
     /// (`reward.base_radius`, `reward.gate_steepness`): the arm holds its target while the
@@ -485,7 +485,7 @@ pub struct StepResult {
 
 /// The clamp of joint `j`'s integrated arm target, rad: its soft range less
 /// `arm_target_margin` at each end (at most half the range).
-fn arm_target_bounds(shared: &TaskShared, j: usize) -> [f32; 2] {
+pub fn arm_target_bounds(shared: &TaskShared, j: usize) -> [f32; 2] {
     let [lo, hi] = shared.limits.soft_range[j];
     let margin = shared.config.arm_target_margin.min(0.5 * (hi - lo));
     [lo + margin, hi - margin]
@@ -712,14 +712,15 @@ impl Env {
         if cfg.arm_servo_gain > 0.0 {
             let (position, turn) = self.ee_error();
             within_slack = position.length() < cfg.arm_twist_position_slack;
-            let share = if cfg.arm_servo_waits {
+            // The servo's own share, 1 − g(d_base) while it waits for the base.
+            let reach = if cfg.arm_servo_waits {
                 let r = &cfg.reward;
                 1.0 - base_gate(self.base_distance(shared), r.base_radius, r.gate_steepness)
             } else {
                 1.0
             };
-            v += share * (cfg.arm_servo_gain * position).clamp_length_max(lin);
-            w += share * (cfg.arm_servo_gain * turn).clamp_length_max(ang);
+            v += reach * (cfg.arm_servo_gain * position).clamp_length_max(lin);
+            w += reach * (cfg.arm_servo_gain * turn).clamp_length_max(ang);
         }
         let mut jac = self.world.arm_ee_jacobian();
         let v = nalgebra::Vector3::new(v.x, v.y, v.z);
