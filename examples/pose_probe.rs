@@ -15,7 +15,11 @@
 //!
 //! It prints, by the target's distance from the spawn point, the episodes' own
 //! final errors, the best pose, and the shares of episodes within 4 cm and 8.1°
-//! for the policy and for the second search (TRAINING_LOG.md, section 23).
+//! for the policy and for the second search (TRAINING_LOG.md, section 23). Last, the
+//! base's distance d_stance to the nearest stance the stance table admits
+//! (`task::stance`, 200 000 samples, the default tolerances, with 16, 64 and 256 samples
+//! kept), for the stances from which a stage-1 pose exists and for the others: does
+//! d_stance tell them apart?
 //!
 //! `cargo run --release --example pose_probe -- POLICY_FILE [W [STARTS]]`
 
@@ -27,7 +31,9 @@ use lunar_sim::config::{NUM_JOINTS, NUM_LEG_JOINTS};
 use lunar_sim::env::EnvPool;
 use lunar_sim::task::arm_target_bounds;
 use lunar_sim::task::command::rotation_angle;
-use lunar_sim::world::{RobotState, World};
+use lunar_sim::task::reward::RewardConfig;
+use lunar_sim::task::stance::{stance_distance, StanceMatch, StanceTable};
+use lunar_sim::world::{heading, RobotState, World};
 use rand::{Rng, SeedableRng};
 use rapier3d::prelude::Pose;
 
@@ -39,6 +45,8 @@ const BINS: [f32; 5] = [0.0, 0.3, 0.6, 0.9, 1.21];
 const ROT_WEIGHT: f32 = 0.05;
 /// Random arm configurations the IK also starts from (local minima), by default.
 const STARTS: usize = 8;
+/// How many of the least mismatched samples d_stance is read over (`reward.stance_count`).
+const STANCE_COUNTS: [usize; 3] = [16, 64, 256];
 
 /// EE position (m) and orientation (rad) errors of `ee` against `target`.
 fn errors(ee: Pose, target: &Pose) -> [f32; 2] {
@@ -145,8 +153,20 @@ fn main() {
             }
         }
     }
+    let defaults = RewardConfig::default();
+    let table = {
+        let world = pool.envs_mut()[0].world_mut();
+        let standing = world.default_state(0.0, 0.0, 0.0);
+        StanceTable::build(world, &standing, &bounds, defaults.stance_samples, 0)
+    };
+    let matching = StanceMatch {
+        rotation_tolerance: defaults.stance_rotation_tolerance,
+        height_tolerance: defaults.stance_height_tolerance,
+        count: defaults.stance_count,
+    };
     let mut rng = rand::rngs::StdRng::seed_from_u64(SEED);
     let mut rows = Vec::new();
+    let mut stance_rows = Vec::new();
     for (i, env) in pool.envs_mut().iter_mut().enumerate() {
         let Some(Some((state, target, distance, own))) = ended[i] else {
             continue;
@@ -166,6 +186,18 @@ fn main() {
         let stage1 = |e: [f32; 2]| e[1] + 100.0 * (e[0] - 0.03).max(0.0);
         let feasible = best_pose(world, &state, &bounds, &target, (&mut rng, starts), &stage1);
         rows.push((distance, own, best, feasible));
+        let p = state.base_position;
+        let yaw = heading(state.base_rotation);
+        let mut admitted = 0;
+        let d = STANCE_COUNTS.map(|count| {
+            let m = StanceMatch { count, ..matching };
+            let candidates = table.candidates(target, world.ground(), &m);
+            admitted = admitted.max(candidates.iter().filter(|c| c.mismatch <= 1.0).count());
+            let stances: Vec<_> = candidates.iter().map(|c| c.stance).collect();
+            stance_distance(&stances, [p.x, p.y], yaw, defaults.stance_yaw_length)
+        });
+        let exists = feasible[0] <= 0.04 && feasible[1] <= 8.1f32.to_radians();
+        stance_rows.push((exists, admitted, d));
     }
     println!(
         "{} of {ENVS} episodes (seed {SEED}) ran to the time limit: final error position cm / orientation deg (bin means); IK cost weight {rot_weight} m/rad, {starts} random starts",
@@ -189,5 +221,36 @@ fn main() {
             100.0 * own_within,
             100.0 * within,
         );
+    }
+    let admitted: Vec<usize> = stance_rows.iter().map(|r| r.1).collect();
+    println!(
+        "stance table: {} samples; within {:.1} deg and {:.0} cm the target admits stances in {} of {} episodes, {:.0} on average (from the {} samples kept at most)",
+        table.len(),
+        matching.rotation_tolerance.to_degrees(),
+        100.0 * matching.height_tolerance,
+        admitted.iter().filter(|n| **n > 0).count(),
+        stance_rows.len(),
+        admitted.iter().sum::<usize>() as f32 / admitted.len().max(1) as f32,
+        STANCE_COUNTS[STANCE_COUNTS.len() - 1],
+    );
+    println!("samples kept | d_stance mean / median (m), within 0.1 m: from the stances a stage-1 pose exists from | from the others");
+    for (k, count) in STANCE_COUNTS.iter().enumerate() {
+        let summary = |exists: bool| {
+            let mut d: Vec<f32> = stance_rows
+                .iter()
+                .filter(|r| r.0 == exists)
+                .map(|r| r.2[k])
+                .collect();
+            d.sort_by(f32::total_cmp);
+            let n = d.len().max(1) as f32;
+            format!(
+                "{:.2} / {:.2}, {:.0} % (n {})",
+                d.iter().sum::<f32>() / n,
+                d.get(d.len() / 2).copied().unwrap_or(f32::NAN),
+                100.0 * d.iter().filter(|x| **x <= 0.1).count() as f32 / n,
+                d.len()
+            )
+        };
+        println!("{count} | {} | {}", summary(true), summary(false));
     }
 }

@@ -11,10 +11,11 @@ use std::sync::Arc;
 use rapier3d::prelude::*;
 use rayon::prelude::*;
 
-use crate::config::NUM_JOINTS;
+use crate::config::{NUM_JOINTS, NUM_LEG_JOINTS};
 use crate::task::constraint::{JointLimits, NUM_CONSTRAINTS};
 use crate::task::reward::SigmaSchedule;
-use crate::task::{Env, EpisodeInfo, TaskConfig, TaskShared, ACTION_DIM};
+use crate::task::stance::StanceTable;
+use crate::task::{arm_target_bounds, Env, EpisodeInfo, TaskConfig, TaskShared, ACTION_DIM};
 use crate::world::{World, WorldTemplate};
 
 /// Where the σ schedule and the range curriculum stand ([`EnvPool::curriculum_state`]).
@@ -364,6 +365,12 @@ impl EnvPool {
         &self.shared
     }
 
+    /// The shared facts with the environments, mutable: for calls such as
+    /// [`Env::update_stances`] that edit an env against the shared facts.
+    pub fn shared_and_envs_mut(&mut self) -> (&TaskShared, &mut [Env]) {
+        (&self.shared, &mut self.envs)
+    }
+
     /// Starts a new episode in environment `i` only.
     pub fn reset_env(&mut self, i: usize) {
         let shared = &*self.shared;
@@ -406,11 +413,23 @@ pub fn task_shared(config: TaskConfig, template: &Arc<WorldTemplate>) -> TaskSha
     let quadruped_links = (0..model.links.len())
         .filter(|i| !arm_links.contains(i))
         .collect();
-    TaskShared {
+    let mut shared = TaskShared {
         config,
         limits,
         weight,
         ee_default: ee_default.normalize(),
         quadruped_links,
+        stance_table: None,
+    };
+    let r = &shared.config.reward;
+    if r.stance_weight > 0.0 {
+        let mut bounds = [[0.0; 2]; NUM_JOINTS];
+        for (j, b) in bounds.iter_mut().enumerate().skip(NUM_LEG_JOINTS) {
+            *b = arm_target_bounds(&shared, j);
+        }
+        // A fixed seed: the table is a fact about the robot, the same for every run.
+        let table = StanceTable::build(&mut world, &s, &bounds, r.stance_samples, 0);
+        shared.stance_table = Some(table);
     }
+    shared
 }

@@ -5,6 +5,7 @@
 pub mod command;
 pub mod constraint;
 pub mod reward;
+pub mod stance;
 
 use std::ops::Range;
 
@@ -22,9 +23,10 @@ use constraint::{
 };
 use reward::{
     action_rate_reward, approach_reward, base_gate, heading_reward, joint_power,
-    orientation_reward, pose_reward, position_reward, power_reward, task_reward, RewardConfig,
-    RewardTerms, REWARD_TERMS,
+    orientation_reward, pose_reward, position_reward, power_reward, stance_reward, task_reward,
+    RewardConfig, RewardTerms, REWARD_TERMS,
 };
+use stance::{stance_distance, Stance, StanceMatch, StanceTable};
 
 /// Number of actions: one position offset per joint.
 pub const ACTION_DIM: usize = NUM_JOINTS;
@@ -444,6 +446,9 @@ pub struct TaskShared {
     pub ee_default: Rotation,
     /// Indices (into `RobotModel::links`) of the quadruped's links (mass DR).
     pub quadruped_links: Vec<usize>,
+    /// The arm's reach from a standing base, for the stance term; built only when
+    /// `reward.stance_weight` > 0.
+    pub stance_table: Option<StanceTable>,
 }
 
 /// One environment: a world plus the task's state.
@@ -466,6 +471,8 @@ pub struct Env {
     episode: EpisodeInfo,
     mass_scale: f32,
     foot_friction: f32,
+    /// The stances that admit the target's pose (empty without a stance table).
+    stances: Vec<Stance>,
 }
 
 /// What one policy step of one environment returns (besides its observation).
@@ -575,6 +582,7 @@ impl Env {
             episode: EpisodeInfo::default(),
             mass_scale: 1.0,
             foot_friction: shared.config.world.robot.foot_friction,
+            stances: Vec::new(),
         }
     }
 
@@ -594,6 +602,7 @@ impl Env {
     }
 
     /// Sets the target (tests, scripted commands).
+    /// The stances are not recomputed: call [`Env::update_stances`] for the stance term.
     pub fn set_target(&mut self, target: Pose) {
         self.target = target;
     }
@@ -679,6 +688,40 @@ impl Env {
             target_bearing: wrap_angle((t.y - y).atan2(t.x - x) - yaw),
             ..EpisodeInfo::default()
         };
+        self.update_stances(shared);
+    }
+
+    /// Recomputes [`Env::stances`] for the current target (a no-op without a stance
+    /// table). [`Env::reset`] calls it; call it after [`Env::set_target`].
+    pub fn update_stances(&mut self, shared: &TaskShared) {
+        if let Some(table) = &shared.stance_table {
+            let r = &shared.config.reward;
+            let m = StanceMatch {
+                rotation_tolerance: r.stance_rotation_tolerance,
+                height_tolerance: r.stance_height_tolerance,
+                count: r.stance_count,
+            };
+            table.stances(self.target, self.world.ground(), &m, &mut self.stances);
+        }
+    }
+
+    /// The stances that admit the target's pose (empty without a stance table):
+    /// [`StanceTable::stances`] for the current target.
+    pub fn stances(&self) -> &[Stance] {
+        &self.stances
+    }
+
+    /// d_stance: the base's distance to the nearest of [`Env::stances`], m (see
+    /// [`stance_distance`]); infinite without a stance table.
+    pub fn stance_distance(&self, shared: &TaskShared) -> f32 {
+        let pose = self.world.base_pose();
+        let p = pose.translation;
+        stance_distance(
+            &self.stances,
+            [p.x, p.y],
+            heading(pose.rotation),
+            shared.config.reward.stance_yaw_length,
+        )
     }
 
     /// The EE's pose error in the world frame: target − EE position, m, and the rotation
@@ -898,6 +941,7 @@ impl Env {
             heading(pose.rotation),
             shared.ee_default,
         );
+        self.update_stances(shared);
     }
 
     /// [`Env::step`], then a reset if the episode ended; returns the finished
@@ -1009,6 +1053,11 @@ impl Env {
             orientation: cfg.orientation_weight * orientation_reward(e_rot, cfg.orientation_sigma),
             heading: cfg.heading_weight
                 * heading_reward(self.heading_error(shared), cfg.heading_sigma),
+            stance: if cfg.stance_weight > 0.0 {
+                cfg.stance_weight * stance_reward(self.stance_distance(shared), cfg.stance_scale)
+            } else {
+                0.0
+            },
         }
     }
 

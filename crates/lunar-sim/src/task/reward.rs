@@ -80,6 +80,23 @@ pub struct RewardConfig {
     pub heading_weight: f32,
     /// Kernel width of the heading term, rad.
     pub heading_sigma: f32,
+    /// Weight of the additive stance term exp(−d_stance/stance_scale), d_stance the base's
+    /// distance to the nearest stance from which the arm can give the target's pose
+    /// ([`super::stance`]; 0 = off, the paper's set of terms). Why: from more than half of
+    /// the final stances of the trained policies no such pose exists (TRAINING_LOG §23).
+    pub stance_weight: f32,
+    /// Length scale of the stance term, m.
+    pub stance_scale: f32,
+    /// How far a yaw mismatch of 1 rad counts in d_stance, m/rad.
+    pub stance_yaw_length: f32,
+    /// Rotation error a stance may leave the arm, rad (8.1°, the paper's figure).
+    pub stance_rotation_tolerance: f32,
+    /// Height error a stance may leave the arm, m.
+    pub stance_height_tolerance: f32,
+    /// Arm joint samples in the stance table, built once per pool.
+    pub stance_samples: usize,
+    /// Most stances kept per target.
+    pub stance_count: usize,
     /// Stepwise tightening of σ_pos and σ_rot as the final errors fall.
     pub sigma_schedule: SigmaSchedule,
 }
@@ -168,6 +185,13 @@ impl Default for RewardConfig {
             orientation_sigma: 1.0,
             heading_weight: 0.0,
             heading_sigma: 0.5,
+            stance_weight: 0.0,
+            stance_scale: 0.1,
+            stance_yaw_length: 0.3,
+            stance_rotation_tolerance: 0.1414,
+            stance_height_tolerance: 0.03,
+            stance_samples: 200_000,
+            stance_count: 256,
             sigma_schedule: SigmaSchedule::default(),
         }
     }
@@ -186,6 +210,9 @@ impl RewardConfig {
             ("approach_speed", self.approach_speed),
             ("orientation_sigma", self.orientation_sigma),
             ("heading_sigma", self.heading_sigma),
+            ("stance_scale", self.stance_scale),
+            ("stance_rotation_tolerance", self.stance_rotation_tolerance),
+            ("stance_height_tolerance", self.stance_height_tolerance),
         ];
         check_bounded_below("reward", &positive, 0.0, false)?;
         let weights = [
@@ -198,11 +225,16 @@ impl RewardConfig {
             ("position_weight", self.position_weight),
             ("orientation_weight", self.orientation_weight),
             ("heading_weight", self.heading_weight),
+            ("stance_weight", self.stance_weight),
+            ("stance_yaw_length", self.stance_yaw_length),
             ("base_radius", self.base_radius),
             ("gate_steepness", self.gate_steepness),
             ("base_stance_offset", self.base_stance_offset),
         ];
         check_bounded_below("reward", &weights, 0.0, true)?;
+        if self.stance_weight > 0.0 && (self.stance_samples == 0 || self.stance_count == 0) {
+            return Err("reward.stance_samples and reward.stance_count must be > 0 when reward.stance_weight > 0".into());
+        }
         let s = &self.sigma_schedule;
         let steps_ok = s
             .pos
@@ -298,6 +330,13 @@ pub fn heading_reward(heading_error: f32, sigma: f32) -> f32 {
     (-heading_error.abs() / sigma).exp()
 }
 
+/// The stance term (before its weight): exp(−d_stance/scale), with `d_stance` the base's
+/// distance to the nearest stance that admits the target's pose
+/// ([`super::stance::stance_distance`], m) and `scale` in m.
+pub fn stance_reward(d_stance: f32, scale: f32) -> f32 {
+    (-d_stance / scale).exp()
+}
+
 /// Mechanical power Σ|q̇ᵢ·τᵢ| over a group of joints, W.
 pub fn joint_power(qd: &[f32], tau: &[f32]) -> f32 {
     qd.iter().zip(tau).map(|(v, t)| (v * t).abs()).sum()
@@ -320,7 +359,7 @@ pub fn action_rate_reward(action: &[f32], previous: &[f32], scale: f32) -> f32 {
 }
 
 /// Names of the reward terms, in the order of [`RewardTerms::as_array`].
-pub const REWARD_TERMS: [&str; 9] = [
+pub const REWARD_TERMS: [&str; 10] = [
     "pose",
     "power_legs",
     "power_arm",
@@ -330,6 +369,7 @@ pub const REWARD_TERMS: [&str; 9] = [
     "position",
     "orientation",
     "heading",
+    "stance",
 ];
 
 /// One step's weighted reward terms; their sum is the step reward.
@@ -353,6 +393,8 @@ pub struct RewardTerms {
     pub orientation: f32,
     /// Weighted additive heading term.
     pub heading: f32,
+    /// Weighted additive stance term.
+    pub stance: f32,
 }
 
 impl RewardTerms {
@@ -368,6 +410,7 @@ impl RewardTerms {
             self.position,
             self.orientation,
             self.heading,
+            self.stance,
         ]
     }
 

@@ -1,0 +1,164 @@
+//! The stance table (`task::stance`) against the simulator's own kinematics and by hand:
+//! every stance it admits puts the EE on the target when the robot is placed there, the
+//! default pose's targets admit the stance they came from, the distance and the reward term
+//! by hand, and nothing when the term is off or the target is out of reach.
+
+use lunar_sim::env::EnvPool;
+use lunar_sim::task::command::rotation_angle;
+use lunar_sim::task::reward::stance_reward;
+use lunar_sim::task::stance::{stance_distance, StanceMatch};
+use lunar_sim::task::TaskConfig;
+use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
+use lunar_sim::world::RobotState;
+use rapier3d::prelude::*;
+
+/// A flat task with the stance term on and a small table (the default's 200 000 samples
+/// take seconds to build without optimisation).
+fn stance_task() -> TaskConfig {
+    let mut cfg = TaskConfig::default();
+    cfg.world.terrain = TerrainConfig::preset(TerrainPreset::Flat, 0);
+    cfg.reward.stance_weight = 2.0;
+    cfg.reward.stance_samples = 20_000;
+    cfg
+}
+
+fn matching(cfg: &TaskConfig) -> StanceMatch {
+    StanceMatch {
+        rotation_tolerance: cfg.reward.stance_rotation_tolerance,
+        height_tolerance: cfg.reward.stance_height_tolerance,
+        count: cfg.reward.stance_count,
+    }
+}
+
+#[test]
+fn every_admitted_stance_puts_the_ee_on_the_target() {
+    let cfg = stance_task();
+    let m = matching(&cfg);
+    let mut pool = EnvPool::new(cfg, 4, 11).unwrap();
+    pool.reset();
+    let targets: Vec<Pose> = pool.envs().iter().map(|e| e.target()).collect();
+    let (shared, envs) = pool.shared_and_envs_mut();
+    let table = shared
+        .stance_table
+        .as_ref()
+        .expect("built when the weight is > 0");
+    assert!(
+        table.len() > 15_000,
+        "{} samples outside the trunk",
+        table.len()
+    );
+    let (mut checked, mut waists) = (0, Vec::new());
+    for target in targets {
+        let world = envs[0].world_mut();
+        let candidates = table.candidates(target, world.ground(), &m);
+        assert!(!candidates.is_empty());
+        // Spread over the list, so that stances turned about the waist's axis are checked,
+        // not only the sampled ones.
+        let within: Vec<_> = candidates.iter().filter(|c| c.mismatch <= 1.0).collect();
+        for c in within.iter().step_by((within.len() / 8).max(1)) {
+            let [x, y, yaw] = c.stance;
+            // The robot placed by the simulator at the stance, standing, with the arm's
+            // joints of the candidate: the EE's pose is read from the physics world.
+            let mut state: RobotState = world.default_state(x, y, yaw);
+            state.q[12..].copy_from_slice(&c.arm_joints);
+            world.reset(&state);
+            let ee = world.ee_pose();
+            let d = ee.translation - target.translation;
+            let rotation = rotation_angle(ee.rotation, target.rotation);
+            assert!(d.x.hypot(d.y) < 2e-3, "horizontal {d:?}");
+            assert!(d.z.abs() <= m.height_tolerance + 2e-3, "height {}", d.z);
+            assert!(
+                rotation <= m.rotation_tolerance + 2e-3,
+                "rotation {rotation}"
+            );
+            checked += 1;
+            waists.push(c.arm_joints[0]);
+        }
+    }
+    assert!(
+        checked >= 8,
+        "only {checked} stances within both tolerances"
+    );
+    let span = waists.iter().fold(f32::NEG_INFINITY, |a, b| a.max(*b))
+        - waists.iter().fold(f32::INFINITY, |a, b| a.min(*b));
+    assert!(span > 2.0, "the waist angles checked span only {span} rad");
+}
+
+#[test]
+fn a_default_pose_target_admits_the_stance_it_was_drawn_from() {
+    let cfg = stance_task();
+    let (w, scale) = (cfg.reward.stance_weight, cfg.reward.stance_scale);
+    let mut pool = EnvPool::new(cfg, 1, 3).unwrap();
+    let (shared, envs) = pool.shared_and_envs_mut();
+    let env = &mut envs[0];
+    let state = env.world_mut().default_state(0.7, -0.4, 1.1);
+    env.world_mut().reset(&state);
+    env.set_target(env.world().ee_pose());
+    env.update_stances(shared);
+    let d = env.stance_distance(shared);
+    assert!(
+        d < 5e-3,
+        "d_stance {d} m at the stance the target came from"
+    );
+    let terms = env.reward_terms(shared, 0.0, 0.0);
+    assert!((terms.stance - w * (-d / scale).exp()).abs() < 1e-6);
+    // Walked 0.3 m sideways and turned 0.5 rad: the distance is to the nearest stance,
+    // so at most the way back to the first, √(0.3² + (0.3 · 0.5)²) m, and more than none.
+    let mut moved = state;
+    moved.base_position.y += 0.3;
+    moved.base_rotation = Rotation::from_rotation_z(1.6);
+    env.world_mut().reset(&moved);
+    let d = env.stance_distance(shared);
+    let back = (0.3f32.powi(2) + (0.3f32 * 0.5).powi(2)).sqrt();
+    assert!(
+        d > 0.01 && d <= back + 1e-3,
+        "d_stance {d} m, the way back {back} m"
+    );
+    let terms = env.reward_terms(shared, 0.0, 0.0);
+    assert!((terms.stance - w * (-d / scale).exp()).abs() < 1e-6);
+}
+
+#[test]
+fn stance_distance_and_term_by_hand() {
+    let stances = [[0.0, 0.0, 0.0], [1.0, 0.0, std::f32::consts::FRAC_PI_2]];
+    // To the second: √(0.3² + (0.3 · π/2)²) = 0.558 7 m, against √(1 + 0.09) to the first.
+    let d = stance_distance(&stances, [1.0, 0.3], 0.0, 0.3);
+    assert!((d - 0.558_72).abs() < 1e-4, "{d}");
+    // The yaw difference is wrapped: π − 0.1 against −π + 0.1 is 0.2 rad.
+    let wrapped = stance_distance(&[[0.0, 0.0, -3.041_592_7]], [0.0, 0.0], 3.041_592_7, 1.0);
+    assert!((wrapped - 0.2).abs() < 1e-5, "{wrapped}");
+    assert_eq!(stance_distance(&[], [0.0, 0.0], 0.0, 0.3), f32::INFINITY);
+    // exp(−0.1/0.1) = e⁻¹; nothing for no stance at all.
+    assert!((stance_reward(0.1, 0.1) - (-1.0f32).exp()).abs() < 1e-7);
+    assert_eq!(stance_reward(0.0, 0.1), 1.0);
+    assert_eq!(stance_reward(f32::INFINITY, 0.1), 0.0);
+}
+
+#[test]
+fn a_target_out_of_reach_admits_no_stance_and_pays_nothing() {
+    let cfg = stance_task();
+    let mut pool = EnvPool::new(cfg, 1, 3).unwrap();
+    let (shared, envs) = pool.shared_and_envs_mut();
+    let env = &mut envs[0];
+    let ee = env.world().ee_pose();
+    env.set_target(Pose::from_parts(
+        ee.translation + Vector::new(0.0, 0.0, 3.0),
+        ee.rotation,
+    ));
+    env.update_stances(shared);
+    assert!(env.stances().is_empty());
+    assert_eq!(env.reward_terms(shared, 0.0, 0.0).stance, 0.0);
+}
+
+#[test]
+fn the_stance_term_is_off_by_default() {
+    let cfg = TaskConfig::default();
+    assert_eq!(cfg.reward.stance_weight, 0.0, "the paper has no such term");
+    let mut cfg = stance_task();
+    cfg.reward.stance_weight = 0.0;
+    let pool = EnvPool::new(cfg, 1, 3).unwrap();
+    assert!(pool.shared().stance_table.is_none());
+    let env = &pool.envs()[0];
+    assert!(env.stances().is_empty());
+    assert_eq!(env.reward_terms(pool.shared(), 0.0, 0.0).stance, 0.0);
+}
