@@ -29,7 +29,7 @@ use lunar_cat::eval::distance_bins;
 use lunar_cat::policy_file::load_lunar_policy;
 use lunar_sim::config::{NUM_JOINTS, NUM_LEG_JOINTS};
 use lunar_sim::env::EnvPool;
-use lunar_sim::task::arm_target_bounds;
+use lunar_sim::task::arm_search_bounds;
 use lunar_sim::task::command::rotation_angle;
 use lunar_sim::task::reward::RewardConfig;
 use lunar_sim::task::stance::{stance_distance, StanceMatch, StanceTable};
@@ -120,10 +120,7 @@ fn main() {
     let mut pool = EnvPool::new(task, ENVS, SEED).unwrap_or_else(|e| panic!("{e}"));
     pool.reset();
     // The servo's clamp on the arm; the legs are not searched.
-    let mut bounds = pool.shared().limits.soft_range;
-    for (j, b) in bounds.iter_mut().enumerate().skip(NUM_LEG_JOINTS) {
-        *b = arm_target_bounds(pool.shared(), j);
-    }
+    let bounds = arm_search_bounds(pool.shared());
     // Per env: the state and target before the last step, and then its first episode
     // if the time limit ended it (the pool resets an env, and draws a new target, at
     // the end of each episode).
@@ -159,11 +156,7 @@ fn main() {
         let standing = world.default_state(0.0, 0.0, 0.0);
         StanceTable::build(world, &standing, &bounds, defaults.stance_samples, 0)
     };
-    let matching = StanceMatch {
-        rotation_tolerance: defaults.stance_rotation_tolerance,
-        height_tolerance: defaults.stance_height_tolerance,
-        count: defaults.stance_count,
-    };
+    let matching = defaults.stance_match();
     let mut rng = rand::rngs::StdRng::seed_from_u64(SEED);
     let mut rows = Vec::new();
     let mut stance_rows = Vec::new();

@@ -11,11 +11,11 @@ use std::sync::Arc;
 use rapier3d::prelude::*;
 use rayon::prelude::*;
 
-use crate::config::{NUM_JOINTS, NUM_LEG_JOINTS};
+use crate::config::NUM_JOINTS;
 use crate::task::constraint::{JointLimits, NUM_CONSTRAINTS};
 use crate::task::reward::SigmaSchedule;
 use crate::task::stance::StanceTable;
-use crate::task::{arm_target_bounds, Env, EpisodeInfo, TaskConfig, TaskShared, ACTION_DIM};
+use crate::task::{arm_search_bounds, Env, EpisodeInfo, TaskConfig, TaskShared, ACTION_DIM};
 use crate::world::{World, WorldTemplate};
 
 /// Where the σ schedule and the range curriculum stand ([`EnvPool::curriculum_state`]).
@@ -423,10 +423,7 @@ pub fn task_shared(config: TaskConfig, template: &Arc<WorldTemplate>) -> TaskSha
     };
     let r = &shared.config.reward;
     if r.stance_weight > 0.0 {
-        let mut bounds = [[0.0; 2]; NUM_JOINTS];
-        for (j, b) in bounds.iter_mut().enumerate().skip(NUM_LEG_JOINTS) {
-            *b = arm_target_bounds(&shared, j);
-        }
+        let bounds = arm_search_bounds(&shared);
         // A fixed seed: the table is a fact about the robot, the same for every run.
         let table = StanceTable::build(&mut world, &s, &bounds, r.stance_samples, 0);
         shared.stance_table = Some(table);

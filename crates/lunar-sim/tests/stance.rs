@@ -6,7 +6,7 @@
 use lunar_sim::env::EnvPool;
 use lunar_sim::task::command::rotation_angle;
 use lunar_sim::task::reward::stance_reward;
-use lunar_sim::task::stance::{stance_distance, StanceMatch};
+use lunar_sim::task::stance::stance_distance;
 use lunar_sim::task::TaskConfig;
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
 use lunar_sim::world::RobotState;
@@ -22,18 +22,10 @@ fn stance_task() -> TaskConfig {
     cfg
 }
 
-fn matching(cfg: &TaskConfig) -> StanceMatch {
-    StanceMatch {
-        rotation_tolerance: cfg.reward.stance_rotation_tolerance,
-        height_tolerance: cfg.reward.stance_height_tolerance,
-        count: cfg.reward.stance_count,
-    }
-}
-
 #[test]
 fn every_admitted_stance_puts_the_ee_on_the_target() {
     let cfg = stance_task();
-    let m = matching(&cfg);
+    let m = cfg.reward.stance_match();
     let mut pool = EnvPool::new(cfg, 4, 11).unwrap();
     pool.reset();
     let targets: Vec<Pose> = pool.envs().iter().map(|e| e.target()).collect();
@@ -161,4 +153,14 @@ fn the_stance_term_is_off_by_default() {
     let env = &pool.envs()[0];
     assert!(env.stances().is_empty());
     assert_eq!(env.reward_terms(pool.shared(), 0.0, 0.0).stance, 0.0);
+}
+
+#[test]
+fn a_stance_term_without_samples_is_a_clear_error() {
+    let mut cfg = stance_task();
+    cfg.reward.stance_samples = 0;
+    let e = EnvPool::new(cfg, 1, 3)
+        .err()
+        .expect("no table to read d_stance from");
+    assert!(e.contains("stance_samples"), "{e}");
 }

@@ -26,7 +26,7 @@ use reward::{
     orientation_reward, pose_reward, position_reward, power_reward, stance_reward, task_reward,
     RewardConfig, RewardTerms, REWARD_TERMS,
 };
-use stance::{stance_distance, Stance, StanceMatch, StanceTable};
+use stance::{stance_distance, Stance, StanceTable};
 
 /// Number of actions: one position offset per joint.
 pub const ACTION_DIM: usize = NUM_JOINTS;
@@ -498,6 +498,16 @@ pub fn arm_target_bounds(shared: &TaskShared, j: usize) -> [f32; 2] {
     [lo + margin, hi - margin]
 }
 
+/// Every joint's range for a kinematic search of the arm: the soft range for the legs
+/// (which the searches hold), [`arm_target_bounds`] for the arm, rad.
+pub fn arm_search_bounds(shared: &TaskShared) -> [[f32; 2]; NUM_JOINTS] {
+    let mut bounds = shared.limits.soft_range;
+    for (j, b) in bounds.iter_mut().enumerate().skip(NUM_LEG_JOINTS) {
+        *b = arm_target_bounds(shared, j);
+    }
+    bounds
+}
+
 /// Damped least squares for an R-row task on the arm's joints: q̇ = Aᵀ(AAᵀ + λ²I)⁻¹b, with
 /// λ = [`ARM_IK_DAMPING`]. Why damped: near a singularity the plain pseudo-inverse asks for
 /// unbounded joint speeds.
@@ -695,12 +705,7 @@ impl Env {
     /// table). [`Env::reset`] calls it; call it after [`Env::set_target`].
     pub fn update_stances(&mut self, shared: &TaskShared) {
         if let Some(table) = &shared.stance_table {
-            let r = &shared.config.reward;
-            let m = StanceMatch {
-                rotation_tolerance: r.stance_rotation_tolerance,
-                height_tolerance: r.stance_height_tolerance,
-                count: r.stance_count,
-            };
+            let m = shared.config.reward.stance_match();
             table.stances(self.target, self.world.ground(), &m, &mut self.stances);
         }
     }

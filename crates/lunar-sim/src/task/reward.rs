@@ -5,6 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::check_bounded_below;
+use super::stance::StanceMatch;
 
 /// Which form of the gated base term to use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -95,7 +96,8 @@ pub struct RewardConfig {
     pub stance_height_tolerance: f32,
     /// Arm joint samples in the stance table, built once per pool.
     pub stance_samples: usize,
-    /// Most stances kept per target.
+    /// Most arm samples kept per target, each turned through the waist's range into an arc
+    /// of stances.
     pub stance_count: usize,
     /// Stepwise tightening of σ_pos and σ_rot as the final errors fall.
     pub sigma_schedule: SigmaSchedule,
@@ -198,6 +200,15 @@ impl Default for RewardConfig {
 }
 
 impl RewardConfig {
+    /// How the stance term chooses its stances ([`super::stance::StanceTable::candidates`]).
+    pub fn stance_match(&self) -> StanceMatch {
+        StanceMatch {
+            rotation_tolerance: self.stance_rotation_tolerance,
+            height_tolerance: self.stance_height_tolerance,
+            count: self.stance_count,
+        }
+    }
+
     /// Kernel widths and scales must be positive, weights non-negative.
     pub fn validate(&self) -> Result<(), String> {
         let positive = [

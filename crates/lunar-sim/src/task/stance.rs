@@ -20,8 +20,7 @@ use rapier3d::prelude::*;
 use super::command::rotation_angle;
 use crate::config::{NUM_ARM_JOINTS, NUM_JOINTS, NUM_LEG_JOINTS};
 use crate::ground::Ground;
-use crate::world::RobotState;
-use crate::world::{heading, World};
+use crate::world::{heading, RobotState, World};
 
 /// A base stance: world x and y of the base, m, and its yaw, rad.
 pub type Stance = [f32; 3];
@@ -34,7 +33,8 @@ pub struct StanceMatch {
     /// Height error a stance may leave, m: between the base height the sample needs and
     /// the standing height over the ground at the stance.
     pub height_tolerance: f32,
-    /// Most stances kept.
+    /// Most samples kept, each standing for an arc of stances (see
+    /// [`StanceTable::candidates`]).
     pub count: usize,
 }
 
@@ -91,6 +91,11 @@ pub struct StanceCandidate {
 /// top in z) are dropped: there the arm would be inside the trunk or among the legs.
 const TRUNK_BOX: [f32; 3] = [0.35, 0.2, 0.05];
 
+/// Whether an EE position in the base frame (m) is inside [`TRUNK_BOX`].
+fn inside_trunk(p: Vector) -> bool {
+    p.x.abs() < TRUNK_BOX[0] && p.y.abs() < TRUNK_BOX[1] && p.z < TRUNK_BOX[2]
+}
+
 /// Widest height error of a sample considered at all, m: rough terrain moves the ground
 /// under a stance by less than this from the ground under the target.
 const HEIGHT_SEARCH_BAND: f32 = 0.3;
@@ -132,9 +137,7 @@ impl StanceTable {
             });
             let ee = base.inverse() * world.ee_pose();
             let p = ee.translation;
-            let in_trunk =
-                p.x.abs() < TRUNK_BOX[0] && p.y.abs() < TRUNK_BOX[1] && p.z < TRUNK_BOX[2];
-            if !in_trunk {
+            if !inside_trunk(p) {
                 let rotation = ee.rotation.normalize();
                 table.push(ArmSample {
                     joints: std::array::from_fn(|k| q[NUM_LEG_JOINTS + k]),
@@ -269,7 +272,7 @@ impl StanceTable {
                     }
                     None => (s.position, 0.0),
                 };
-                if p.x.abs() < TRUNK_BOX[0] && p.y.abs() < TRUNK_BOX[1] && p.z < TRUNK_BOX[2] {
+                if inside_trunk(p) {
                     continue;
                 }
                 let base_yaw = yaw - turn;
