@@ -251,17 +251,13 @@ impl StanceTable {
         let mut out = Vec::new();
         for (_, rotation_error, yaw, s) in scored {
             let own = s.joints[0];
-            let turns: Vec<f32> = match self.waist {
-                Some(w) => {
-                    let steps = ((w.bounds[1] - w.bounds[0]) / WAIST_STEP).floor() as usize;
-                    (0..=steps)
-                        .map(|k| w.bounds[0] + k as f32 * WAIST_STEP)
-                        .chain([own])
-                        .collect()
-                }
-                None => vec![own],
-            };
-            for angle in turns {
+            // The waist's range in steps, then the sample's own angle (no allocation: this
+            // runs at every reset and resampled target).
+            let grid = self.waist.map(|w| {
+                let steps = ((w.bounds[1] - w.bounds[0]) / WAIST_STEP).floor() as usize;
+                (0..=steps).map(move |k| w.bounds[0] + k as f32 * WAIST_STEP)
+            });
+            for angle in grid.into_iter().flatten().chain([own]) {
                 // The waist turned by δ turns the arm by R_z(±δ) about the waist's axis;
                 // the base turned back by as much keeps the EE's world pose.
                 let (p, turn) = match self.waist {
