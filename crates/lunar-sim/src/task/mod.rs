@@ -706,7 +706,7 @@ impl Env {
     pub fn update_stances(&mut self, shared: &TaskShared) {
         if let Some(table) = &shared.stance_table {
             let m = shared.config.reward.stance_match();
-            table.stances(self.target, self.world.ground(), &m, &mut self.stances);
+            self.stances = table.stances(self.target, self.world.ground(), &m);
         }
     }
 

@@ -191,10 +191,12 @@ impl StanceTable {
     }
 
     /// The stances of a level, standing base from which the arm gives `target` (world),
-    /// on `ground`, into `out` (cleared first): those of [`StanceTable::candidates`].
-    pub fn stances(&self, target: Pose, ground: &Ground, m: &StanceMatch, out: &mut Vec<Stance>) {
-        out.clear();
-        out.extend(self.candidates(target, ground, m).iter().map(|c| c.stance));
+    /// on `ground`: those of [`StanceTable::candidates`], without their joints.
+    pub fn stances(&self, target: Pose, ground: &Ground, m: &StanceMatch) -> Vec<Stance> {
+        self.candidates(target, ground, m)
+            .iter()
+            .map(|c| c.stance)
+            .collect()
     }
 
     /// The stances of a level, standing base from which the arm gives `target` (world),
