@@ -456,7 +456,7 @@ def test_cli_errors(run_dir, tmp_path, capsys):
     wrong = tmp_path / "wrong.safetensors"
     cfg = json.loads(meta["config"])
     write_st(wrong, tensors, {**meta, "config": json.dumps({**cfg, "action_dim": 12})})
-    _fails(capsys, wrong, out, "261 observations to 12 actions", "needs 261 (or 267) to 18")
+    _fails(capsys, wrong, out, "261 observations to 12 actions", "needs one of 261, 264, 267, 270 to 18")
     # A policy whose arm actions are joint speeds: its targets are integrated outside the net.
     rate = tmp_path / "rate.safetensors"
     task = meta["task_config"].replace("arm_rate_scale = 0.0", "arm_rate_scale = 1.0")

@@ -21,5 +21,7 @@ pub use env::{ConstraintSpec, StepView, VecEnv};
 pub use ppo::{
     ppo_loss_and_grad, LossStats, LrSchedule, MiniBatch, Ppo, PpoConfig, PpoWorkspace, UpdateStats,
 };
-pub use runner::{IterationMetrics, Runner, RunnerError, Timing, TrainConfig};
+pub use runner::{
+    widen_checkpoint_inputs, IterationMetrics, Runner, RunnerError, Timing, TrainConfig,
+};
 pub use storage::{compute_gae, RolloutStorage};

@@ -700,3 +700,41 @@ impl<E: VecEnv> Runner<E> {
         Ok(())
     }
 }
+
+/// A training checkpoint (or policy file) whose networks take `mean.len()` more inputs at
+/// input index `at`, everything else as it was: the new first-layer weights and their Adam
+/// moments are zero, so the policy acts as before, and the normaliser's new dimensions start
+/// at `mean` and `var` (measured on the policy being widened, since its count is kept).
+///
+/// Why: it lets a run resume with new observations instead of starting over.
+pub fn widen_checkpoint_inputs(
+    st: &SafeTensors,
+    at: usize,
+    mean: &[f64],
+    var: &[f64],
+) -> Result<SafeTensors, RunnerError> {
+    let (ac, norm) = policy_from_safetensors(st, None)?;
+    let d = ac.config().obs_dim;
+    if at > d || mean.len() != var.len() || mean.is_empty() {
+        return Err(RunnerError::Mismatch(format!(
+            "cannot insert {} inputs (with {} variances) at {at} into {d}",
+            mean.len(),
+            var.len()
+        )));
+    }
+    let n = mean.len();
+    let wide = ac.with_inputs_inserted(at, n);
+    let mut out = st.clone();
+    let policy = policy_to_safetensors(&wide, &norm.with_dims_inserted(at, mean, var));
+    out.metadata.extend(policy.metadata);
+    out.tensors.extend(policy.tensors);
+    if st.meta("checkpoint_format").is_ok() {
+        let p = ac.num_params();
+        for name in ["optim.adam_m", "optim.adam_v"] {
+            let moment = st.get_f32(name, Some(&[p]))?;
+            let widened = ac.widen_flat(&moment, at, n);
+            out.insert(name, Tensor::from_f32(&[widened.len()], &widened));
+        }
+    }
+    Ok(out)
+}

@@ -271,3 +271,50 @@ fn reward_scale_scales_what_ppo_sees_and_not_the_logged_reward() {
         assert!(e.contains("reward_scale"), "{e}");
     }
 }
+
+#[test]
+fn a_widened_checkpoint_acts_as_before_and_keeps_the_rest() {
+    use cat_rl::widen_checkpoint_inputs;
+    use policy::io::{policy_from_safetensors, SafeTensors};
+    let dir = tmpdir("widen");
+    let ck = dir.join("ck.safetensors");
+    let mut runner = Runner::new(PointMass::new(16, true), cfg(4)).unwrap();
+    for _ in 0..3 {
+        runner.step_iteration().unwrap();
+    }
+    runner.save_checkpoint(&ck).unwrap();
+    let st = SafeTensors::read(&ck).unwrap();
+    let wide = widen_checkpoint_inputs(&st, 4, &[0.5, -1.0], &[2.0, 3.0]).unwrap();
+    let (ac, _) = policy_from_safetensors(&st, None).unwrap();
+    let (wac, wnorm) = policy_from_safetensors(&wide, None).unwrap();
+    assert_eq!(wac.config().obs_dim, 6);
+    assert_eq!(wac.params, ac.with_inputs_inserted(4, 2).params);
+    assert_eq!(&wnorm.mean()[4..], &[0.5, -1.0]);
+    assert_eq!(&wnorm.var()[4..], &[2.0, 3.0]);
+    // Adam's moments: zero at the new weights, the rest where their parameters went.
+    for name in ["optim.adam_m", "optim.adam_v"] {
+        let old = st.get_f32(name, None).unwrap();
+        let new = wide.get_f32(name, None).unwrap();
+        assert_eq!(new, ac.widen_flat(&old, 4, 2), "{name}");
+        assert!(old.iter().any(|m| *m != 0.0), "{name} was trained");
+    }
+    // Everything else is the checkpoint's.
+    for (name, t) in &st.tensors {
+        let widened = name.ends_with(".0.weight")
+            || name.starts_with("optim.adam")
+            || name.starts_with("obs_norm.");
+        if !widened {
+            assert_eq!(Some(t), wide.tensors.get(name), "{name}");
+        }
+    }
+    assert_eq!(
+        st.meta("checkpoint").unwrap(),
+        wide.meta("checkpoint").unwrap()
+    );
+    let e = widen_checkpoint_inputs(&st, 5, &[0.0], &[1.0])
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("at 5 into 4"), "{e}");
+    let e = widen_checkpoint_inputs(&st, 4, &[0.0], &[]).err().unwrap();
+    assert!(e.to_string().contains("cannot insert"), "{e}");
+}

@@ -422,7 +422,7 @@ pub fn task_shared(config: TaskConfig, template: &Arc<WorldTemplate>) -> TaskSha
         stance_table: None,
     };
     let r = &shared.config.reward;
-    if r.stance_weight > 0.0 {
+    if shared.config.uses_stance_table() {
         let bounds = arm_search_bounds(&shared);
         // A fixed seed: the table is a fact about the robot, the same for every run.
         let table = StanceTable::build(&mut world, &s, &bounds, r.stance_samples, 0);

@@ -6,8 +6,8 @@
 use lunar_sim::env::EnvPool;
 use lunar_sim::task::command::rotation_angle;
 use lunar_sim::task::reward::stance_reward;
-use lunar_sim::task::stance::stance_distance;
-use lunar_sim::task::TaskConfig;
+use lunar_sim::task::stance::{nearest_stance, stance_distance};
+use lunar_sim::task::{wrap_angle, TaskConfig, OBS_DIM};
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
 use lunar_sim::world::RobotState;
 use rapier3d::prelude::*;
@@ -159,8 +159,108 @@ fn the_stance_term_is_off_by_default() {
 fn a_stance_term_without_samples_is_a_clear_error() {
     let mut cfg = stance_task();
     cfg.reward.stance_samples = 0;
-    let e = EnvPool::new(cfg, 1, 3)
+    let e = EnvPool::new(cfg.clone(), 1, 3)
         .err()
         .expect("no table to read d_stance from");
     assert!(e.contains("stance_samples"), "{e}");
+    // The same for the observation alone.
+    cfg.reward.stance_weight = 0.0;
+    cfg.observe_stance = true;
+    let e = EnvPool::new(cfg, 1, 3).err().expect("no table to observe");
+    assert!(e.contains("observe_stance"), "{e}");
+}
+
+#[test]
+fn the_stance_observation_sits_last_in_the_layout() {
+    let mut cfg = TaskConfig {
+        observe_stance: true,
+        ..TaskConfig::default()
+    };
+    let layout = cfg.obs_layout();
+    assert_eq!(
+        layout[layout.len() - 2..],
+        [
+            ("stance_offset", OBS_DIM..OBS_DIM + 2),
+            ("stance_yaw_error", OBS_DIM + 2..OBS_DIM + 3)
+        ]
+    );
+    assert_eq!(cfg.obs_dim(), OBS_DIM + 3);
+    cfg.observe_ee_error = true;
+    let layout = cfg.obs_layout();
+    assert_eq!(layout[layout.len() - 3].0, "ee_rotation_error");
+    assert_eq!(layout.last().unwrap().1, OBS_DIM + 8..OBS_DIM + 9);
+    assert_eq!(cfg.obs_dim(), OBS_DIM + 9);
+    assert!(cfg.uses_stance_table() && !TaskConfig::default().uses_stance_table());
+}
+
+#[test]
+fn the_stance_observation_is_the_nearest_stance_in_the_heading_frame() {
+    let mut cfg = stance_task();
+    // The observation alone builds the table; EE error observed too, so that the stance's
+    // slice is read at the very end.
+    cfg.reward.stance_weight = 0.0;
+    cfg.observe_stance = true;
+    cfg.observe_ee_error = true;
+    cfg.noise.enabled = false;
+    let dim = cfg.obs_dim();
+    let yaw_length = cfg.reward.stance_yaw_length;
+    let mut pool = EnvPool::new(cfg, 1, 3).unwrap();
+    let (shared, envs) = pool.shared_and_envs_mut();
+    assert!(shared.stance_table.is_some(), "built for the observation");
+    let env = &mut envs[0];
+    let state = env.world_mut().default_state(0.7, -0.4, 1.1);
+    env.world_mut().reset(&state);
+    env.set_target(env.world().ee_pose());
+    env.update_stances(shared);
+    let mut obs = vec![0.0; dim];
+    env.observe(shared, &mut obs);
+    // At the stance the target came from: nothing to walk.
+    for v in &obs[dim - 3..] {
+        assert!(v.abs() < 5e-3, "{:?}", &obs[dim - 3..]);
+    }
+    // Moved and turned: the nearest stance by brute force, its offset turned into the
+    // base's heading frame by the simulator's own rotation.
+    let mut moved = state;
+    moved.base_position.x += 0.25;
+    moved.base_position.y += 0.3;
+    let yaw = 1.6;
+    moved.base_rotation = Rotation::from_rotation_z(yaw);
+    env.world_mut().reset(&moved);
+    env.observe(shared, &mut obs);
+    let p = env.world().base_pose().translation;
+    let nearest = env
+        .stances()
+        .iter()
+        .min_by(|a, b| {
+            let d = |s: &[f32; 3]| stance_distance(&[*s], [p.x, p.y], yaw, yaw_length);
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap();
+    let offset =
+        Rotation::from_rotation_z(-yaw) * Vector::new(nearest[0] - p.x, nearest[1] - p.y, 0.0);
+    let want = [offset.x, offset.y, wrap_angle(nearest[2] - yaw)];
+    for (got, want) in obs[dim - 3..].iter().zip(want) {
+        assert!(
+            (got - want).abs() < 1e-4,
+            "{:?} against {want:?}",
+            &obs[dim - 3..]
+        );
+    }
+    assert!(
+        want[0].hypot(want[1]) > 0.05,
+        "the test moved the base: {want:?}"
+    );
+    let (stance, d) = nearest_stance(env.stances(), [p.x, p.y], yaw, yaw_length).unwrap();
+    assert_eq!(&stance, nearest);
+    assert_eq!(d, env.stance_distance(shared));
+    // No stance at all: zeros, as if there were nowhere to walk.
+    let ee = env.world().ee_pose();
+    env.set_target(Pose::from_parts(
+        ee.translation + Vector::new(0.0, 0.0, 3.0),
+        ee.rotation,
+    ));
+    env.update_stances(shared);
+    env.observe(shared, &mut obs);
+    assert_eq!(&obs[dim - 3..], &[0.0; 3]);
+    assert!(nearest_stance(&[], [0.0; 2], 0.0, 0.3).is_none());
 }

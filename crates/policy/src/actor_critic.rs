@@ -237,6 +237,46 @@ impl<T: Real> ActorCritic<T> {
     pub fn params_finite(&self) -> bool {
         self.params.iter().all(|p| p.is_finite())
     }
+    /// The same networks with `n` more inputs at input index `at`, their first-layer weights
+    /// zero. Why: a trained policy gains observations without being trained again, because
+    /// the widened networks give the same outputs as before whatever the new inputs are.
+    ///
+    /// # Panics
+    /// If `at` is beyond the observation width.
+    pub fn with_inputs_inserted(&self, at: usize, n: usize) -> Self {
+        let mut cfg = self.cfg.clone();
+        cfg.obs_dim += n;
+        let mut out = Self::zeros(cfg);
+        out.params = self.widen_flat(&self.params, at, n);
+        out
+    }
+    /// Maps a vector of this network's parameter layout (the parameters, or Adam's moments)
+    /// to the layout of [`ActorCritic::with_inputs_inserted`]`(at, n)`, zero at the new
+    /// first-layer weights.
+    ///
+    /// # Panics
+    /// If `flat` is not [`ActorCritic::num_params`] long or `at` is beyond the observation
+    /// width.
+    pub fn widen_flat(&self, flat: &[T], at: usize, n: usize) -> Vec<T> {
+        assert_eq!(flat.len(), self.num_params(), "not this network's layout");
+        let d = self.cfg.obs_dim;
+        assert!(at <= d, "input index {at} is beyond the {d} inputs");
+        let (ls, co) = (self.log_std_offset(), self.critic_offset());
+        let widen = |block: &[T], mlp: &Mlp, out: &mut Vec<T>| {
+            let (w, b) = mlp.layer_offsets(0);
+            for row in block[w..b].chunks_exact(d) {
+                out.extend_from_slice(&row[..at]);
+                out.extend(std::iter::repeat_n(T::ZERO, n));
+                out.extend_from_slice(&row[at..]);
+            }
+            out.extend_from_slice(&block[b..]);
+        };
+        let mut out = Vec::with_capacity(flat.len());
+        widen(&flat[..ls], &self.actor, &mut out);
+        out.extend_from_slice(&flat[ls..co]);
+        widen(&flat[co..], &self.critic, &mut out);
+        out
+    }
 }
 
 /// Log-density of `a` under the diagonal Gaussian N(μ, diag(e^{2·log_std})), summed over dims.

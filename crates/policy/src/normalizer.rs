@@ -126,6 +126,29 @@ impl RunningNorm {
         self.refresh();
     }
 
+    /// The same statistics with dimensions of mean `mean` and variance `var` inserted at
+    /// index `at` (see [`crate::ActorCritic::with_inputs_inserted`]). The count stays: the
+    /// new dimensions' statistics should come from observations of the policy being widened.
+    ///
+    /// # Panics
+    /// If `mean` and `var` differ in length or `at` is beyond the width.
+    pub fn with_dims_inserted(&self, at: usize, mean: &[f64], var: &[f64]) -> Self {
+        assert_eq!(mean.len(), var.len(), "mean and var must be as long");
+        assert!(
+            at <= self.dim,
+            "index {at} is beyond the width {}",
+            self.dim
+        );
+        let splice = |old: &[f64], new: &[f64]| [&old[..at], new, &old[at..]].concat();
+        Self::from_parts(
+            splice(&self.mean, mean),
+            splice(&self.var, var),
+            self.count,
+            self.clip,
+            self.eps,
+        )
+    }
+
     /// Writes `clip((x − μ)/(σ + ε))` for every row of `x` into `out`.
     pub fn normalize(&self, x: &[f32], out: &mut [f32]) {
         let c = self.clip;

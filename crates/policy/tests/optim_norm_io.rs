@@ -194,3 +194,52 @@ fn corrupt_missing_and_mismatched_files_give_clear_errors() {
         .contains("format_version 99"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn inputs_inserted_with_zero_weights_leave_the_outputs_as_they_were() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let ac = small_policy().0.cast::<f64>();
+    let (at, n) = (2, 3);
+    let wide = ac.with_inputs_inserted(at, n);
+    assert_eq!(wide.config().obs_dim, 8);
+    assert_eq!(wide.log_std(), ac.log_std());
+    // Adam's moments map like the parameters: the same function of the layout.
+    assert_eq!(ac.widen_flat(&ac.params, at, n), wide.params);
+    let rows = 4;
+    let narrow: Vec<f64> = (0..rows * 5).map(|_| rng.random_range(-2.0..2.0)).collect();
+    let mut widened = Vec::new();
+    for row in narrow.chunks(5) {
+        widened.extend_from_slice(&row[..at]);
+        // Any values at all in the new inputs.
+        widened.extend((0..n).map(|_| rng.random_range(-50.0..50.0)));
+        widened.extend_from_slice(&row[at..]);
+    }
+    let (mut ws, mut wide_ws) = (ac.workspace(rows), wide.workspace(rows));
+    let mu = ac.actor_forward(&narrow, rows, &mut ws).to_vec();
+    let wide_mu = wide.actor_forward(&widened, rows, &mut wide_ws).to_vec();
+    let v = ac.critic_forward(&narrow, rows, &mut ws).to_vec();
+    let wide_v = wide.critic_forward(&widened, rows, &mut wide_ws).to_vec();
+    for (a, b) in mu.iter().zip(&wide_mu).chain(v.iter().zip(&wide_v)) {
+        assert!((a - b).abs() < 1e-12, "{a} against {b}");
+    }
+    // The new weights are zero and every old weight kept its input: the first layer's
+    // row r, column c maps to column c, or c + n from `at` on.
+    let (w, _) = wide.actor().layer_offsets(0);
+    for r in 0..16 {
+        for c in 0..8 {
+            let got = wide.actor_params()[w + r * 8 + c];
+            let want = match c {
+                _ if c < at => ac.actor_params()[r * 5 + c],
+                _ if c < at + n => 0.0,
+                _ => ac.actor_params()[r * 5 + c - n],
+            };
+            assert_eq!(got, want, "row {r}, column {c}");
+        }
+    }
+    // The normaliser: the new dimensions' statistics where the inputs went in.
+    let norm = RunningNorm::from_parts(vec![1.0; 5], vec![4.0; 5], 1e6, 5.0, 1e-2);
+    let wide_norm = norm.with_dims_inserted(at, &[7.0, 8.0, 9.0], &[0.25, 0.5, 1.0]);
+    assert_eq!(wide_norm.mean(), &[1.0, 1.0, 7.0, 8.0, 9.0, 1.0, 1.0, 1.0]);
+    assert_eq!(wide_norm.var(), &[4.0, 4.0, 0.25, 0.5, 1.0, 4.0, 4.0, 4.0]);
+    assert_eq!(wide_norm.count(), 1e6);
+}

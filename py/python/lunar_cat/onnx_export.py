@@ -51,6 +51,10 @@ OBS_DIM = 261
 ACTION_DIM = 18
 #: Values that the task switch ``observe_ee_error`` appends (``lunar_sim::task::EE_ERROR_LAYOUT``).
 EE_ERROR_DIM = 6
+#: Values that the task switch ``observe_stance`` appends last (``lunar_sim::task::STANCE_OBS``).
+STANCE_DIM = 3
+#: Every observation width a lunar policy may read: the EE error and the stance each optional.
+OBS_DIMS = tuple(OBS_DIM + e + s for e in (0, EE_ERROR_DIM) for s in (0, STANCE_DIM))
 #: Joints 0..12 are the legs (``action_scale_legs``), 12..18 the arm (``action_scale_arm``).
 NUM_LEG_JOINTS = 12
 #: ``lunar_sim::config::JOINT_NAMES``: the order of every joint array (actions, q, q̇, default_q).
@@ -96,6 +100,13 @@ OBS_DESCRIPTIONS = {
     "ee_rotation_error": (
         "rotation vector of target * ee^-1 (world-frame rotation taking the end effector to the "
         "target), in the base frame, rad (observe_ee_error)"
+    ),
+    "stance_offset": (
+        "the nearest admitted stance's position minus the base's, in the base's heading frame "
+        "(yaw only), m; zeros when no stance is admitted (observe_stance)"
+    ),
+    "stance_yaw_error": (
+        "the nearest admitted stance's yaw minus the base's, wrapped to [-pi, pi], rad (observe_stance)"
     ),
 }
 #: Gravity presets of ``lunar_sim::config::Gravity``, m/s².
@@ -258,10 +269,11 @@ class LunarPolicy:
             clip, eps = float(norm["clip"]), float(norm["eps"])
         except (KeyError, TypeError, ValueError) as e:
             raise mismatch(f"bad config or obs_norm metadata ({e!r})") from None
-        if obs_dim not in (OBS_DIM, OBS_DIM + EE_ERROR_DIM) or action_dim != ACTION_DIM:
+        if obs_dim not in OBS_DIMS or action_dim != ACTION_DIM:
+            widths = ", ".join(map(str, OBS_DIMS))
             raise mismatch(
                 f"the policy maps {obs_dim} observations to {action_dim} actions; "
-                f"the lunar task needs {OBS_DIM} (or {OBS_DIM + EE_ERROR_DIM}) to {ACTION_DIM}"
+                f"the lunar task needs one of {widths} to {ACTION_DIM}"
             )
         if any(h <= 0 for h in hidden):
             raise mismatch(f"invalid actor_hidden {hidden}")
@@ -320,7 +332,11 @@ class LunarPolicy:
             ]
         except (KeyError, TypeError, ValueError) as e:
             raise mismatch(f"task_config lacks a needed setting ({e!r})") from None
-        want = OBS_DIM + (EE_ERROR_DIM if task.get("observe_ee_error", False) else 0)
+        want = (
+            OBS_DIM
+            + (EE_ERROR_DIM if task.get("observe_ee_error", False) else 0)
+            + (STANCE_DIM if task.get("observe_stance", False) else 0)
+        )
         if obs_dim != want:
             raise mismatch(
                 f"the policy reads {obs_dim} observations; its task_config's observation has {want}"

@@ -26,7 +26,7 @@ use reward::{
     orientation_reward, pose_reward, position_reward, power_reward, stance_reward, task_reward,
     RewardConfig, RewardTerms, REWARD_TERMS,
 };
-use stance::{stance_distance, Stance, StanceTable};
+use stance::{nearest_stance, stance_distance, Stance, StanceTable};
 
 /// Number of actions: one position offset per joint.
 pub const ACTION_DIM: usize = NUM_JOINTS;
@@ -56,7 +56,7 @@ pub const OBS_LAYOUT: [(&str, Range<usize>); 10] = [
 ];
 
 /// Length of the observation vector of SPEC §4 (see [`TaskConfig::obs_dim`] for the
-/// length with the optional EE error).
+/// length with the optional EE error and stance).
 pub const OBS_DIM: usize = 261;
 
 /// Named slices that [`TaskConfig::observe_ee_error`] appends after [`OBS_LAYOUT`] (base frame).
@@ -64,6 +64,12 @@ pub const EE_ERROR_LAYOUT: [(&str, Range<usize>); 2] = [
     ("ee_position_error", 261..264),
     ("ee_rotation_error", 264..267),
 ];
+
+/// Names and widths of the slices that [`TaskConfig::observe_stance`] appends last, after
+/// the EE error when that is observed: the nearest admitted stance's offset from the base,
+/// m, in the base's heading frame (x forward, y left), and its yaw less the base's, rad,
+/// wrapped to [−π, π].
+pub const STANCE_OBS: [(&str, usize); 2] = [("stance_offset", 2), ("stance_yaw_error", 1)];
 
 /// Gaussian observation noise, standard deviation per group (units of the group).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -233,6 +239,11 @@ pub struct TaskConfig {
     /// the arm's forward kinematics from the joint angles to see how far off it is; the robot
     /// has that pose from its encoders, so the observation is deployable.
     pub observe_ee_error: bool,
+    /// Appends the nearest admitted stance ([`STANCE_OBS`], [`Env::stances`]) to the
+    /// observation, and builds the stance table for it even when `reward.stance_weight` is 0.
+    /// Off by default. Why: paying for the stance taught the policy nothing (TRAINING_LOG
+    /// §24); seeing where it is says it directly. Zeros when no stance is admitted.
+    pub observe_stance: bool,
 }
 
 impl Default for TaskConfig {
@@ -259,6 +270,7 @@ impl Default for TaskConfig {
             noise: NoiseConfig::default(),
             randomization: RandomizationConfig::default(),
             observe_ee_error: false,
+            observe_stance: false,
         }
     }
 }
@@ -345,26 +357,42 @@ impl TaskConfig {
         }
         self.command.validate()?;
         self.reward.validate()?;
+        let r = &self.reward;
+        if self.uses_stance_table() && (r.stance_samples == 0 || r.stance_count == 0) {
+            return Err(
+                "reward.stance_samples and reward.stance_count must be > 0 when \
+                 reward.stance_weight > 0 or observe_stance is on"
+                    .into(),
+            );
+        }
         self.constraints.validate()
     }
 
-    /// Length of the observation vector: [`OBS_DIM`], plus the EE error's 6 when observed.
+    /// Length of the observation vector: [`OBS_DIM`], plus the EE error's 6 and the
+    /// stance's 3 when observed.
     pub fn obs_dim(&self) -> usize {
-        if self.observe_ee_error {
-            EE_ERROR_LAYOUT[1].1.end
-        } else {
-            OBS_DIM
-        }
+        self.obs_layout().last().map_or(0, |(_, r)| r.end)
     }
 
-    /// The observation's named slices: [`OBS_LAYOUT`], then [`EE_ERROR_LAYOUT`] when observed.
+    /// The observation's named slices: [`OBS_LAYOUT`], then [`EE_ERROR_LAYOUT`] and
+    /// [`STANCE_OBS`] when observed.
     pub fn obs_layout(&self) -> Vec<(&'static str, Range<usize>)> {
-        let extra: &[_] = if self.observe_ee_error {
-            &EE_ERROR_LAYOUT
-        } else {
-            &[]
-        };
-        OBS_LAYOUT.iter().chain(extra).cloned().collect()
+        let mut layout = OBS_LAYOUT.to_vec();
+        if self.observe_ee_error {
+            layout.extend(EE_ERROR_LAYOUT.iter().cloned());
+        }
+        if self.observe_stance {
+            for (name, width) in STANCE_OBS {
+                let at = layout.last().map_or(0, |(_, r)| r.end);
+                layout.push((name, at..at + width));
+            }
+        }
+        layout
+    }
+
+    /// Whether the pool needs the stance table: for the stance term or its observation.
+    pub fn uses_stance_table(&self) -> bool {
+        self.reward.stance_weight > 0.0 || self.observe_stance
     }
 
     /// Policy steps per episode.
@@ -446,8 +474,8 @@ pub struct TaskShared {
     pub ee_default: Rotation,
     /// Indices (into `RobotModel::links`) of the quadruped's links (mass DR).
     pub quadruped_links: Vec<usize>,
-    /// The arm's reach from a standing base, for the stance term; built only when
-    /// `reward.stance_weight` > 0.
+    /// The arm's reach from a standing base, for the stance term and observation; built
+    /// only when [`TaskConfig::uses_stance_table`].
     pub stance_table: Option<StanceTable>,
 }
 
@@ -612,7 +640,8 @@ impl Env {
     }
 
     /// Sets the target (tests, scripted commands).
-    /// The stances are not recomputed: call [`Env::update_stances`] for the stance term.
+    /// The stances are not recomputed: call [`Env::update_stances`] for the stance term and
+    /// observation.
     pub fn set_target(&mut self, target: Pose) {
         self.target = target;
     }
@@ -727,6 +756,28 @@ impl Env {
             heading(pose.rotation),
             shared.config.reward.stance_yaw_length,
         )
+    }
+
+    /// The nearest of [`Env::stances`] as [`STANCE_OBS`] observes it: its offset from the
+    /// base in the base's heading frame, m, and its yaw less the base's, rad; zeros when
+    /// there are none.
+    pub fn stance_observation(&self, shared: &TaskShared) -> [f32; 3] {
+        let pose = self.world.base_pose();
+        let p = pose.translation;
+        let yaw = heading(pose.rotation);
+        let yaw_length = shared.config.reward.stance_yaw_length;
+        match nearest_stance(&self.stances, [p.x, p.y], yaw, yaw_length) {
+            Some(([x, y, stance_yaw], _)) => {
+                let (s, c) = yaw.sin_cos();
+                let (dx, dy) = (x - p.x, y - p.y);
+                [
+                    c * dx + s * dy,
+                    c * dy - s * dx,
+                    wrap_angle(stance_yaw - yaw),
+                ]
+            }
+            None => [0.0; 3],
+        }
     }
 
     /// The EE's pose error in the world frame: target − EE position, m, and the rotation
@@ -1066,8 +1117,8 @@ impl Env {
         }
     }
 
-    /// Writes the observation (see [`OBS_LAYOUT`], and [`EE_ERROR_LAYOUT`] when observed)
-    /// into `out`, with noise when enabled.
+    /// Writes the observation (see [`TaskConfig::obs_layout`]) into `out`, with noise when
+    /// enabled (none on the stance, which is as exact as the target's own slices).
     ///
     /// # Panics
     /// If `out.len()` is not [`TaskConfig::obs_dim`].
@@ -1112,6 +1163,9 @@ impl Env {
             put(out, 261, inv * position);
             put(out, 264, inv * rotation);
         }
+        if cfg.observe_stance {
+            out[dim - 3..].copy_from_slice(&self.stance_observation(shared));
+        }
         let n = &cfg.noise;
         if n.enabled {
             let groups = [
@@ -1121,7 +1175,10 @@ impl Env {
                 (9..27, n.joint_position),
                 (27..45, n.joint_velocity),
                 (67..67 + SCAN_POINTS, n.height_scan),
-                (OBS_DIM..dim, n.ee_error),
+                (
+                    OBS_DIM..OBS_DIM + 6 * cfg.observe_ee_error as usize,
+                    n.ee_error,
+                ),
             ];
             for (range, std) in groups {
                 if std > 0.0 {

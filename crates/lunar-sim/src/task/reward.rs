@@ -243,9 +243,6 @@ impl RewardConfig {
             ("base_stance_offset", self.base_stance_offset),
         ];
         check_bounded_below("reward", &weights, 0.0, true)?;
-        if self.stance_weight > 0.0 && (self.stance_samples == 0 || self.stance_count == 0) {
-            return Err("reward.stance_samples and reward.stance_count must be > 0 when reward.stance_weight > 0".into());
-        }
         let s = &self.sigma_schedule;
         let steps_ok = s
             .pos

@@ -299,12 +299,26 @@ impl StanceTable {
 /// `stances`, m: √(Δx² + Δy² + (ℓ·Δψ)²) with Δψ wrapped to [−π, π] and ℓ = `yaw_length`
 /// (m/rad), so that standing in the right place facing the wrong way still counts as far.
 /// Infinite when there are no stances.
-pub fn stance_distance(stances: &[Stance], [x, y]: [f32; 2], yaw: f32, yaw_length: f32) -> f32 {
+pub fn stance_distance(stances: &[Stance], xy: [f32; 2], yaw: f32, yaw_length: f32) -> f32 {
+    nearest_stance(stances, xy, yaw, yaw_length).map_or(f32::INFINITY, |(_, d)| d)
+}
+
+/// The nearest of `stances` to the base at `xy` with yaw `yaw`, with its distance as
+/// [`stance_distance`] measures it; `None` when there are no stances.
+pub fn nearest_stance(
+    stances: &[Stance],
+    [x, y]: [f32; 2],
+    yaw: f32,
+    yaw_length: f32,
+) -> Option<(Stance, f32)> {
     stances
         .iter()
-        .map(|[sx, sy, syaw]| {
+        .map(|s @ [sx, sy, syaw]| {
             let turn = super::wrap_angle(yaw - syaw) * yaw_length;
-            ((x - sx).powi(2) + (y - sy).powi(2) + turn * turn).sqrt()
+            (
+                *s,
+                ((x - sx).powi(2) + (y - sy).powi(2) + turn * turn).sqrt(),
+            )
         })
-        .fold(f32::INFINITY, f32::min)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
 }
