@@ -1164,10 +1164,16 @@ impl Env {
             put(out, 264, inv * rotation);
         }
         if cfg.observe_stance {
-            out[dim - 3..].copy_from_slice(&self.stance_observation(shared));
+            let stance = self.stance_observation(shared);
+            out[dim - stance.len()..].copy_from_slice(&stance);
         }
         let n = &cfg.noise;
         if n.enabled {
+            let ee_error = if cfg.observe_ee_error {
+                EE_ERROR_LAYOUT[0].1.start..EE_ERROR_LAYOUT[1].1.end
+            } else {
+                0..0
+            };
             let groups = [
                 (0..3, n.gravity),
                 (3..6, n.linear_velocity),
@@ -1175,10 +1181,7 @@ impl Env {
                 (9..27, n.joint_position),
                 (27..45, n.joint_velocity),
                 (67..67 + SCAN_POINTS, n.height_scan),
-                (
-                    OBS_DIM..OBS_DIM + 6 * cfg.observe_ee_error as usize,
-                    n.ee_error,
-                ),
+                (ee_error, n.ee_error),
             ];
             for (range, std) in groups {
                 if std > 0.0 {
