@@ -21,6 +21,7 @@ use lunar_cat::policy_file::{load_lunar_policy, policy_metadata};
 use lunar_cat::presets::parse_presets;
 use lunar_sim::env::EnvPool;
 use policy::io::SafeTensors;
+use policy::RunningNorm;
 
 const ENVS: usize = 128;
 const SEED: u64 = 0;
@@ -48,30 +49,22 @@ fn run(args: &[String]) -> Result<(), String> {
     let n = dim - at;
     let mut pool = EnvPool::new(task.clone(), ENVS, SEED)?;
     pool.reset();
-    let (mut sum, mut square) = (vec![0.0f64; n], vec![0.0f64; n]);
-    let mut narrow = vec![0.0f32; ENVS * at];
-    let steps = task.episode_steps();
-    for _ in 0..steps {
-        for (row, wide) in narrow
+    // The new inputs' statistics, merged step by step as the trainer's normaliser does.
+    let mut stats = RunningNorm::new(n, 5.0, 1e-2);
+    let (mut narrow, mut appended) = (vec![0.0f32; ENVS * at], vec![0.0f32; ENVS * n]);
+    for _ in 0..task.episode_steps() {
+        let rows = narrow
             .chunks_exact_mut(at)
-            .zip(pool.observations().chunks_exact(dim))
-        {
+            .zip(appended.chunks_exact_mut(n));
+        for ((row, tail), wide) in rows.zip(pool.observations().chunks_exact(dim)) {
             row.copy_from_slice(&wide[..at]);
-            for (k, v) in wide[at..].iter().enumerate() {
-                sum[k] += *v as f64;
-                square[k] += (*v as f64).powi(2);
-            }
+            tail.copy_from_slice(&wide[at..]);
         }
+        stats.update(&appended);
         let actions = policy.act(&narrow).to_vec();
         pool.step(&actions)?;
     }
-    let count = (steps * ENVS) as f64;
-    let mean: Vec<f64> = sum.iter().map(|s| s / count).collect();
-    let var: Vec<f64> = square
-        .iter()
-        .zip(&mean)
-        .map(|(q, m)| (q / count - m * m).max(1e-6))
-        .collect();
+    let (mean, var) = (stats.mean(), stats.var());
     for (label, range) in &new[old.len()..] {
         for k in range.clone() {
             let (m, v) = (mean[k - at], var[k - at]);
@@ -83,7 +76,7 @@ fn run(args: &[String]) -> Result<(), String> {
         }
     }
     let st = SafeTensors::read(input).map_err(|e| format!("{}: {e}", input.display()))?;
-    let mut wide = widen_checkpoint_inputs(&st, at, &mean, &var).map_err(|e| e.to_string())?;
+    let mut wide = widen_checkpoint_inputs(&st, at, mean, var).map_err(|e| e.to_string())?;
     for (key, value) in policy_metadata(&task)? {
         wide.metadata.insert(key.into(), value);
     }

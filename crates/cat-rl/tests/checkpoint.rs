@@ -273,7 +273,7 @@ fn reward_scale_scales_what_ppo_sees_and_not_the_logged_reward() {
 }
 
 #[test]
-fn a_widened_checkpoint_acts_as_before_and_keeps_the_rest() {
+fn a_widened_checkpoint_holds_the_widened_policy_and_keeps_the_rest() {
     use cat_rl::widen_checkpoint_inputs;
     use policy::io::{policy_from_safetensors, SafeTensors};
     let dir = tmpdir("widen");

@@ -370,8 +370,20 @@ impl TaskConfig {
 
     /// Length of the observation vector: [`OBS_DIM`], plus the EE error's 6 and the
     /// stance's 3 when observed.
+    /// Counted, not read off [`TaskConfig::obs_layout`], because every env step asks for it
+    /// and the layout is a new Vec.
     pub fn obs_dim(&self) -> usize {
-        self.obs_layout().last().map_or(0, |(_, r)| r.end)
+        let ee_error = if self.observe_ee_error {
+            EE_ERROR_LAYOUT[1].1.end - OBS_DIM
+        } else {
+            0
+        };
+        let stance: usize = if self.observe_stance {
+            STANCE_OBS.iter().map(|(_, width)| width).sum()
+        } else {
+            0
+        };
+        OBS_DIM + ee_error + stance
     }
 
     /// The observation's named slices: [`OBS_LAYOUT`], then [`EE_ERROR_LAYOUT`] and
