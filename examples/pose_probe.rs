@@ -13,9 +13,10 @@
 //! - orientation error + 1 rad per centimetre of position error beyond 3 cm: is a
 //!   pose within stage 1's 4 cm and 8.1° there at all?
 //!
-//! It prints, by the target's distance from the spawn point, the episodes' own
-//! final errors, the best pose, and the shares of episodes within 4 cm and 8.1°
-//! for the policy and for the second search (TRAINING_LOG.md, section 23). Last, the
+//! It prints, by the target's distance from the spawn point and then by its bearing
+//! from the spawn heading (ahead, to the side, behind), the episodes' own final
+//! errors, the best pose, and the shares of episodes within 4 cm and 8.1° for the
+//! policy and for the second search (TRAINING_LOG.md, sections 23 and 26). Last, the
 //! base's distance d_stance to the nearest stance the stance table admits
 //! (`task::stance`, 200 000 samples, the default tolerances, with 16, 64 and 256 samples
 //! kept), for the stances from which a stage-1 pose exists and for the others: does
@@ -40,6 +41,8 @@ use rapier3d::prelude::Pose;
 const ENVS: usize = 256;
 const SEED: u64 = 0;
 const BINS: [f32; 5] = [0.0, 0.3, 0.6, 0.9, 1.21];
+/// |Bearing| bands, degrees: ahead, to the side, behind (the eval's `target_bearing_deg`).
+const BEARING_BINS: [f32; 4] = [0.0, 45.0, 135.0, 180.1];
 /// Metres of position error worth one radian of orientation error in the IK's cost, by
 /// default: 5 cm a radian puts the position first without ignoring the orientation.
 const ROT_WEIGHT: f32 = 0.05;
@@ -57,9 +60,9 @@ fn errors(ee: Pose, target: &Pose) -> [f32; 2] {
 }
 
 /// An episode that ran to the time limit: the state and the target before its last
-/// step, the target's distance from the spawn point (m), and its own final position
-/// (m) and orientation (rad) errors.
-type Final = (RobotState, Pose, f32, [f32; 2]);
+/// step, the target's distance from the spawn point (m) and |bearing| from the spawn
+/// heading (degrees), and its own final position (m) and orientation (rad) errors.
+type Final = (RobotState, Pose, [f32; 2], [f32; 2]);
 
 /// [`World::arm_search`] from `q` on `cost` of the pose errors; returns the errors
 /// of the best joints found.
@@ -144,7 +147,7 @@ fn main() {
                 ended[i] = Some((!info.terminated).then_some((
                     before[i].0,
                     before[i].1,
-                    info.target_distance,
+                    [info.target_distance, info.target_bearing.abs().to_degrees()],
                     [info.final_position_error, info.final_orientation_error],
                 )));
             }
@@ -161,7 +164,7 @@ fn main() {
     let mut rows = Vec::new();
     let mut stance_rows = Vec::new();
     for (i, env) in pool.envs_mut().iter_mut().enumerate() {
-        let Some(Some((state, target, distance, own))) = ended[i] else {
+        let Some(Some((state, target, place, own))) = ended[i] else {
             continue;
         };
         let world = env.world_mut();
@@ -178,7 +181,7 @@ fn main() {
         // 1 rad a centimetre beyond): can this stance give stage 1's pose at all?
         let stage1 = |e: [f32; 2]| e[1] + 100.0 * (e[0] - 0.03).max(0.0);
         let feasible = best_pose(world, &state, &bounds, &target, (&mut rng, starts), &stage1);
-        rows.push((distance, own, best, feasible));
+        rows.push((place, own, best, feasible));
         let p = state.base_position;
         let yaw = heading(state.base_rotation);
         let mut admitted = 0;
@@ -196,24 +199,29 @@ fn main() {
         "{} of {ENVS} episodes (seed {SEED}) ran to the time limit: final error position cm / orientation deg (bin means); IK cost weight {rot_weight} m/rad, {starts} random starts",
         rows.len()
     );
-    println!("target distance (m) | n | the policy | the arm's best from its final stance | within 4 cm and 8.1 deg: the policy; a pose exists");
-    let distances: Vec<f32> = rows.iter().map(|r| r.0).collect();
-    for (label, sel) in distance_bins(&distances, &BINS) {
-        let n = sel.len().max(1) as f32;
-        let mean = |f: &dyn Fn(usize) -> f32| sel.iter().map(|&i| f(i)).sum::<f32>() / n;
-        let stage1 = |e: [f32; 2]| (e[0] <= 0.04 && e[1] <= 8.1f32.to_radians()) as u8 as f32;
-        let own_within = mean(&|i| stage1(rows[i].1));
-        let within = mean(&|i| stage1(rows[i].3));
-        println!(
-            "{label} | {} | {:.1} / {:.1} | {:.1} / {:.1} | {:.0} %; {:.0} %",
-            sel.len(),
-            100.0 * mean(&|i| rows[i].1[0]),
-            mean(&|i| rows[i].1[1]).to_degrees(),
-            100.0 * mean(&|i| rows[i].2[0]),
-            mean(&|i| rows[i].2[1]).to_degrees(),
-            100.0 * own_within,
-            100.0 * within,
-        );
+    for (title, k, edges) in [
+        ("target distance (m)", 0, &BINS[..]),
+        ("|bearing| (deg)", 1, &BEARING_BINS[..]),
+    ] {
+        println!("{title} | n | the policy | the arm's best from its final stance | within 4 cm and 8.1 deg: the policy; a pose exists");
+        let values: Vec<f32> = rows.iter().map(|r| r.0[k]).collect();
+        for (label, sel) in distance_bins(&values, edges) {
+            let n = sel.len().max(1) as f32;
+            let mean = |f: &dyn Fn(usize) -> f32| sel.iter().map(|&i| f(i)).sum::<f32>() / n;
+            let stage1 = |e: [f32; 2]| (e[0] <= 0.04 && e[1] <= 8.1f32.to_radians()) as u8 as f32;
+            let own_within = mean(&|i| stage1(rows[i].1));
+            let within = mean(&|i| stage1(rows[i].3));
+            println!(
+                "{label} | {} | {:.1} / {:.1} | {:.1} / {:.1} | {:.0} %; {:.0} %",
+                sel.len(),
+                100.0 * mean(&|i| rows[i].1[0]),
+                mean(&|i| rows[i].1[1]).to_degrees(),
+                100.0 * mean(&|i| rows[i].2[0]),
+                mean(&|i| rows[i].2[1]).to_degrees(),
+                100.0 * own_within,
+                100.0 * within,
+            );
+        }
     }
     let admitted: Vec<usize> = stance_rows.iter().map(|r| r.1).collect();
     println!(

@@ -14,12 +14,27 @@ import sys
 DROP_PREFIXES = ("optim.", "runner.", "env.")
 
 
-def strip(src: str, dst: str) -> None:
-    with open(src, "rb") as f:
+def read_safetensors(path: str) -> tuple[dict, bytes]:
+    """The header (with `__metadata__`) and the tensor bytes of a safetensors file."""
+    with open(path, "rb") as f:
         data = f.read()
     (n,) = struct.unpack("<Q", data[:8])
-    header = json.loads(data[8 : 8 + n])
-    body = data[8 + n :]
+    return json.loads(data[8 : 8 + n]), data[8 + n :]
+
+
+def write_safetensors(path: str, header: dict, chunks: list[bytes]) -> None:
+    """Write `header` (its `data_offsets` already those of `chunks` laid end to end) and the
+    chunks atomically: to a temporary file, then renamed, so a crash leaves no half file."""
+    text = json.dumps(header, separators=(",", ":")).encode()
+    text += b" " * (-len(text) % 8)
+    tmp = path + ".tmp"
+    with open(tmp, "wb") as f:
+        f.write(struct.pack("<Q", len(text)) + text + b"".join(chunks))
+    os.replace(tmp, path)
+
+
+def strip(src: str, dst: str) -> None:
+    header, body = read_safetensors(src)
     out_header, chunks, offset = {}, [], 0
     for name, t in header.items():
         if name == "__metadata__":
@@ -31,12 +46,7 @@ def strip(src: str, dst: str) -> None:
         chunks.append(body[start:end])
         out_header[name] = {**t, "data_offsets": [offset, offset + end - start]}
         offset += end - start
-    text = json.dumps(out_header, separators=(",", ":")).encode()
-    text += b" " * (-len(text) % 8)
-    tmp = dst + ".tmp"
-    with open(tmp, "wb") as f:
-        f.write(struct.pack("<Q", len(text)) + text + b"".join(chunks))
-    os.replace(tmp, dst)
+    write_safetensors(dst, out_header, chunks)
 
 
 if __name__ == "__main__":

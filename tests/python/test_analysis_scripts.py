@@ -2,6 +2,7 @@
 figures are computed by hand below."""
 
 import json
+import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -97,3 +98,111 @@ def test_reach_trace_reads_the_ee_error_of_a_policy_without_it(tmp_path):
             e_pos, e_rot = float(row[2]), float(row[3])
             assert 0 < e_pos < 3 and 0 <= e_rot <= 180
     assert "arm |q - q_default| at the end, rad: waist" in r.stdout
+
+
+def write_safetensors(path: Path, tensors: dict, metadata: dict) -> Path:
+    """A safetensors file from {name: (dtype, shape, values)}."""
+    header, body = {"__metadata__": metadata}, b""
+    for name, (dtype, shape, values) in tensors.items():
+        raw = struct.pack(f"<{len(values)}{'f' if dtype == 'F32' else 'd'}", *values)
+        header[name] = {"dtype": dtype, "shape": shape, "data_offsets": [len(body), len(body) + len(raw)]}
+        body += raw
+    text = json.dumps(header).encode()
+    path.write_bytes(struct.pack("<Q", len(text)) + text + body)
+    return path
+
+
+def read_safetensors(path: Path) -> tuple[dict, dict]:
+    data = path.read_bytes()
+    (n,) = struct.unpack("<Q", data[:8])
+    header = json.loads(data[8 : 8 + n])
+    out = {}
+    for name, t in header.items():
+        if name == "__metadata__":
+            continue
+        start, end = t["data_offsets"]
+        code, size = ("f", 4) if t["dtype"] == "F32" else ("d", 8)
+        raw = data[8 + n + start : 8 + n + end]
+        out[name] = list(struct.unpack(f"<{len(raw) // size}{code}", raw))
+    return header["__metadata__"], out
+
+
+def test_average_policies_by_hand(tmp_path):
+    meta = {"config": "net", "obs_layout": "layout", "obs_norm": "{}", "task_config": "task"}
+
+    def snapshot(name, w, count):
+        return write_safetensors(
+            tmp_path / name,
+            {
+                "actor.0.weight": ("F32", [2], w),
+                "log_std": ("F32", [1], [w[0] - 1.0]),
+                "obs_norm.mean": ("F64", [2], [w[1], 0.0]),
+                "obs_norm.count": ("F64", [1], [count]),
+                "optim.adam_m": ("F32", [2], [9.0, 9.0]),
+            },
+            {**meta, "checkpoint": name},
+        )
+
+    a = snapshot("a", [1.0, 2.0], 10.0)
+    b = snapshot("b", [3.0, 5.0], 20.0)
+    c = snapshot("c", [2.0, -1.0], 30.0)
+    out = tmp_path / "avg.safetensors"
+    run = [sys.executable, str(SCRIPTS / "average_policies.py"), str(out), str(a), str(b), str(c)]
+    r = subprocess.run(run, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    metadata, tensors = read_safetensors(out)
+    # (1 + 3 + 2)/3 = 2, (2 + 5 − 1)/3 = 2; log-std (0 + 2 + 1)/3 = 1; the count is the last's;
+    # the optimiser's moments are dropped; the metadata is the last's, naming its inputs.
+    assert tensors["actor.0.weight"] == [2.0, 2.0]
+    assert tensors["log_std"] == [1.0]
+    assert tensors["obs_norm.mean"] == [2.0, 0.0]
+    assert tensors["obs_norm.count"] == [30.0]
+    assert "optim.adam_m" not in tensors
+    assert metadata["checkpoint"] == "c" and json.loads(metadata["averaged_from"]) == [str(a), str(b), str(c)]
+    # A snapshot of another network is refused, and nothing is written.
+    other = write_safetensors(tmp_path / "d", {"actor.0.weight": ("F32", [3], [1.0, 2.0, 3.0])}, meta)
+    out2 = tmp_path / "avg2.safetensors"
+    r = subprocess.run(run[:2] + [str(out2), str(a), str(other)], capture_output=True, text=True)
+    assert r.returncode != 0 and "differ" in r.stderr and not out2.exists()
+
+
+def test_orientation_by_turn_bands_and_shares_by_hand(tmp_path):
+    # (bearing °, turn °, distance m, position error m, orientation error °)
+    rows = [
+        (10, 5, 0.5, 0.04, 10),
+        (-100, 60, 0.7, 0.08, 30),
+        (170, -20, 0.9, 0.24, 90),
+        (-150, 160, 1.0, 0.12, 70),
+    ]
+    episodes = []
+    for bearing, turn, distance, error, rot in rows:
+        e = episode(distance, error, rot=rot)
+        e.update(target_bearing_deg=bearing, heading_change_deg=turn)
+        episodes.append(e)
+    report = write_report(tmp_path / "r", episodes)
+    r = subprocess.run(
+        [sys.executable, str(SCRIPTS / "orientation_by_turn.py"), str(report)], capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stderr
+    # The errors sum to 0.48 m over 4 episodes (12 cm). Behind (|bearing| ≥ 135°): the third and
+    # fourth, |turn| (20 + 160) / 2 = 90°, (90 + 70) / 2 = 80°, (24 + 12) / 2 = 18 cm; their
+    # share of the mean is 0.36 m / 4 = 9 cm, 75 % of 12. Ahead: 4 cm, 1 cm of the mean, 8 %.
+    assert (
+        "|bearing| 0-45°: 1 episodes, |turn| 5.0°, orientation 10.0°, position 4.0 cm, 1.0 cm (8 %)"
+        in r.stdout
+    )
+    assert (
+        "|bearing| 45-135°: 1 episodes, |turn| 60.0°, orientation 30.0°, position 8.0 cm, 2.0 cm (17 %)"
+        in r.stdout
+    )
+    assert (
+        "|bearing| 135-181°: 2 episodes, |turn| 90.0°, orientation 80.0°, position 18.0 cm, 9.0 cm (75 %)"
+        in r.stdout
+    )
+    # Both behind targets are over 0.6 m away: one turned 20°, one 160°.
+    assert (
+        "behind over 0.6 m, |turn| 0-45°: 1 episodes, |turn| 20.0°, orientation 90.0°, position 24.0 cm"
+        in r.stdout
+    )
+    assert "behind over 0.6 m, |turn| 135-181°: 1 episodes, |turn| 160.0°, orientation 70.0°" in r.stdout
+    assert "behind over 0.6 m, |turn| 45-135°" not in r.stdout

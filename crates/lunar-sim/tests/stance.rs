@@ -5,7 +5,7 @@
 
 use lunar_sim::env::EnvPool;
 use lunar_sim::task::command::rotation_angle;
-use lunar_sim::task::reward::stance_reward;
+use lunar_sim::task::reward::{base_gate, pose_reward, stance_reward};
 use lunar_sim::task::stance::{nearest_stance, stance_distance};
 use lunar_sim::task::{wrap_angle, TaskConfig, OBS_DIM};
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
@@ -193,6 +193,23 @@ fn the_stance_observation_sits_last_in_the_layout() {
     assert!(cfg.uses_stance_table() && !TaskConfig::default().uses_stance_table());
 }
 
+/// The stance of `stances` nearest to a base at `xy` (m) with heading `yaw` (rad), each
+/// one's d_stance computed alone: the truth `nearest_stance` is checked against.
+fn nearest_by_brute_force(
+    stances: &[[f32; 3]],
+    xy: [f32; 2],
+    yaw: f32,
+    yaw_length: f32,
+) -> [f32; 3] {
+    *stances
+        .iter()
+        .min_by(|a, b| {
+            let d = |s: &[f32; 3]| stance_distance(&[*s], xy, yaw, yaw_length);
+            d(a).total_cmp(&d(b))
+        })
+        .expect("the target admits stances")
+}
+
 #[test]
 fn the_stance_observation_is_the_nearest_stance_in_the_heading_frame() {
     let mut cfg = stance_task();
@@ -228,14 +245,7 @@ fn the_stance_observation_is_the_nearest_stance_in_the_heading_frame() {
     env.world_mut().reset(&moved);
     env.observe(shared, &mut obs);
     let p = env.world().base_pose().translation;
-    let nearest = env
-        .stances()
-        .iter()
-        .min_by(|a, b| {
-            let d = |s: &[f32; 3]| stance_distance(&[*s], [p.x, p.y], yaw, yaw_length);
-            d(a).total_cmp(&d(b))
-        })
-        .unwrap();
+    let nearest = &nearest_by_brute_force(env.stances(), [p.x, p.y], yaw, yaw_length);
     let offset =
         Rotation::from_rotation_z(-yaw) * Vector::new(nearest[0] - p.x, nearest[1] - p.y, 0.0);
     let want = [offset.x, offset.y, wrap_angle(nearest[2] - yaw)];
@@ -263,4 +273,66 @@ fn the_stance_observation_is_the_nearest_stance_in_the_heading_frame() {
     env.observe(shared, &mut obs);
     assert_eq!(&obs[dim - 3..], &[0.0; 3]);
     assert!(nearest_stance(&[], [0.0; 2], 0.0, 0.3).is_none());
+}
+
+#[test]
+fn d_base_to_the_nearest_stance_by_hand_and_to_the_target_without_one() {
+    let mut cfg = stance_task();
+    // d_base to the stance alone builds the table.
+    cfg.reward.stance_weight = 0.0;
+    cfg.reward.base_to_stance = true;
+    cfg.reward.approach_weight = 1.0;
+    cfg.reward.base_radius = 0.1;
+    let (radius, steepness, scale) = (0.1, cfg.reward.gate_steepness, cfg.reward.base_scale);
+    let yaw_length = cfg.reward.stance_yaw_length;
+    let mut pool = EnvPool::new(cfg, 1, 3).unwrap();
+    let (shared, envs) = pool.shared_and_envs_mut();
+    assert!(shared.stance_table.is_some(), "built for d_base");
+    let env = &mut envs[0];
+    let state = env.world_mut().default_state(0.7, -0.4, 1.1);
+    env.world_mut().reset(&state);
+    env.set_target(env.world().ee_pose());
+    env.update_stances(shared);
+    // Moved 0.6 m back from the stance the target came from, and turned: the nearest
+    // stance, by brute force, is the point d_base is measured to.
+    let mut moved = state;
+    moved.base_position.x -= 0.5;
+    moved.base_position.y += 0.33;
+    let yaw = 1.3;
+    moved.base_rotation = Rotation::from_rotation_z(yaw);
+    env.world_mut().reset(&moved);
+    let p = env.world().base_pose().translation;
+    let nearest = nearest_by_brute_force(env.stances(), [p.x, p.y], yaw, yaw_length);
+    let point = env.stance_point(shared);
+    assert!(
+        (point[0] - nearest[0]).abs() < 1e-6 && (point[1] - nearest[1]).abs() < 1e-6,
+        "{point:?} against {nearest:?}"
+    );
+    let d = (p.x - nearest[0]).hypot(p.y - nearest[1]);
+    assert!((env.base_distance(shared) - d).abs() < 1e-5);
+    let t = env.target().translation;
+    let to_target = (p.x - t.x).hypot(p.y - t.y);
+    assert!(
+        (d - to_target).abs() > 0.05,
+        "the stance and the target must be told apart: {d} against {to_target}"
+    );
+    // The pose term's gate by hand at that distance (g = σ(k (d − r)), r_base capped at 1).
+    let (pos, rot) = env.ee_errors();
+    let r = &shared.config.reward;
+    let r_pose = pose_reward(pos * pos, rot, r.sigma_pos, r.sigma_rot);
+    let g = base_gate(d, radius, steepness);
+    let r_base = (-(d - radius) / scale).exp().min(1.0);
+    let pose = env.reward_terms(shared, pos, rot).pose;
+    let by_hand = 5.0 * r_pose * ((1.0 - g) + g * r_base);
+    assert!((pose - by_hand).abs() < 1e-5, "{pose} against {by_hand}");
+    // No stance at all: d_base is the paper's, to the target.
+    let ee = env.world().ee_pose();
+    env.set_target(Pose::from_parts(
+        ee.translation + Vector::new(0.4, 0.0, 3.0),
+        ee.rotation,
+    ));
+    env.update_stances(shared);
+    assert!(env.stances().is_empty());
+    let t = env.target().translation;
+    assert_eq!(env.stance_point(shared), [t.x, t.y]);
 }

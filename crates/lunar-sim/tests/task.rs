@@ -691,6 +691,35 @@ fn command_sampler_covers_the_cylinder_band_and_angles() {
 }
 
 #[test]
+fn a_rear_fraction_draws_that_share_of_the_targets_behind_the_robot() {
+    // Share of the episodes whose target's bearing from the spawn heading is beyond 135°.
+    let rear_share = |fraction: f32| {
+        let mut cfg = flat_task();
+        cfg.command.rear_fraction = fraction;
+        let mut p = pool(cfg, 1);
+        let n = 4000;
+        let rear = (0..n)
+            .filter(|_| {
+                p.reset_env(0);
+                p.envs()[0].episode().target_bearing.abs() >= 135f32.to_radians() - 1e-4
+            })
+            .count();
+        rear as f32 / n as f32
+    };
+    // Uniform over the circle: a quarter; all of them; half plus a quarter of the rest.
+    // (Binomial standard deviations at 4000 draws: 0.007 and 0.008.)
+    assert!((rear_share(0.0) - 0.25).abs() < 0.03);
+    assert_eq!(rear_share(1.0), 1.0);
+    assert!((rear_share(0.5) - 0.625).abs() < 0.03);
+    let mut cfg = flat_task();
+    cfg.command.rear_fraction = 1.5;
+    let e = EnvPool::new(cfg.clone(), 1, 1).err().expect("not a share");
+    assert!(e.contains("rear_fraction"), "{e}");
+    cfg.command.use_paper_protocol();
+    assert_eq!(cfg.command.rear_fraction, 0.0, "evaluated uniformly");
+}
+
+#[test]
 fn observation_layout_frames_and_noise() {
     let end = OBS_LAYOUT.iter().fold(0, |at, (_, r)| {
         assert_eq!(r.start, at, "slices are contiguous");

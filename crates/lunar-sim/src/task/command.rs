@@ -25,6 +25,13 @@ pub struct CommandConfig {
     /// aid: 128 envs with 10 s episodes see only ~6 new targets per iteration,
     /// and the arm's reach has to generalise over targets.
     pub resample_interval: f32,
+    /// Share of the targets whose bearing from the robot's heading is drawn from the rear
+    /// sector alone (|bearing| ≥ 135°), the rest over the whole circle as the paper does
+    /// (0, the default). A training aid: the rear quarter of the disc holds a quarter of
+    /// the targets and 43 % of the trained policies' position error, because its stances
+    /// face the spawn heading behind the robot (TRAINING_LOG §26). The evaluation always
+    /// draws uniformly ([`CommandConfig::use_paper_protocol`]).
+    pub rear_fraction: f32,
     /// Curriculum on the target radius.
     pub range_curriculum: RangeCurriculum,
 }
@@ -64,6 +71,7 @@ impl Default for CommandConfig {
             height_span: 0.7,
             max_angle: 30f32.to_radians(),
             resample_interval: 0.0,
+            rear_fraction: 0.0,
             range_curriculum: RangeCurriculum::default(),
         }
     }
@@ -76,6 +84,7 @@ impl CommandConfig {
     pub fn use_paper_protocol(&mut self) {
         self.range_curriculum.enabled = false;
         self.resample_interval = 0.0;
+        self.rear_fraction = 0.0;
     }
 
     /// All extents must be non-negative.
@@ -95,6 +104,9 @@ impl CommandConfig {
                     .into(),
             );
         }
+        if !(0.0..=1.0).contains(&self.rear_fraction) {
+            return Err("command.rear_fraction must be in [0, 1]".into());
+        }
         let c = &self.range_curriculum;
         if !(c.start_radius >= 0.0 && c.step > 0.0 && c.advance_below > 0.0) {
             return Err(
@@ -109,7 +121,8 @@ impl CommandConfig {
 /// Draws a target pose. `centre` is the robot's XY at reset, `heading` its yaw
 /// (rad), and `ee_default` the EE orientation in the base frame at the default
 /// pose. The orientation is the default one at that heading, rotated in its own
-/// frame by roll, pitch and yaw offsets, each uniform in ±`max_angle`.
+/// frame by roll, pitch and yaw offsets, each uniform in ±`max_angle`. With
+/// `rear_fraction` > 0, that share of the bearings is drawn within 45° of straight behind.
 pub fn sample_target<R: Rng>(
     rng: &mut R,
     cfg: &CommandConfig,
@@ -119,7 +132,13 @@ pub fn sample_target<R: Rng>(
     ee_default: Rotation,
 ) -> Pose {
     let r = cfg.radius * rng.random::<f32>().sqrt();
-    let phi = rng.random_range(0.0..std::f32::consts::TAU);
+    use std::f32::consts::{FRAC_PI_4, PI, TAU};
+    // The extra draw only when asked for, so that the paper's targets stay those of a seed.
+    let phi = if cfg.rear_fraction > 0.0 && rng.random::<f32>() < cfg.rear_fraction {
+        heading + PI + rng.random_range(-FRAC_PI_4..=FRAC_PI_4)
+    } else {
+        rng.random_range(0.0..TAU)
+    };
     let (x, y) = (centre[0] + r * phi.cos(), centre[1] + r * phi.sin());
     let z = ground.height_at(x, y) + cfg.min_height + cfg.height_span * rng.random::<f32>();
     let mut angle = || {

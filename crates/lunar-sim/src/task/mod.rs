@@ -361,7 +361,7 @@ impl TaskConfig {
         if self.uses_stance_table() && (r.stance_samples == 0 || r.stance_count == 0) {
             return Err(
                 "reward.stance_samples and reward.stance_count must be > 0 when \
-                 reward.stance_weight > 0 or observe_stance is on"
+                 reward.stance_weight > 0, observe_stance or reward.base_to_stance is on"
                     .into(),
             );
         }
@@ -402,9 +402,10 @@ impl TaskConfig {
         layout
     }
 
-    /// Whether the pool needs the stance table: for the stance term or its observation.
+    /// Whether the pool needs the stance table: for the stance term, its observation or
+    /// d_base to the nearest stance (`reward.base_to_stance`).
     pub fn uses_stance_table(&self) -> bool {
-        self.reward.stance_weight > 0.0 || self.observe_stance
+        self.reward.stance_weight > 0.0 || self.observe_stance || self.reward.base_to_stance
     }
 
     /// Policy steps per episode.
@@ -1051,11 +1052,24 @@ impl Env {
         heading(self.target.rotation * shared.ee_default.inverse())
     }
 
-    /// The horizontal point the base's distance d_base is measured to, m (world XY): the
-    /// target's position, moved `reward.base_stance_offset` back along [`Env::facing`].
+    /// The horizontal point the base's distance d_base is measured to, m (world XY): with
+    /// `reward.base_to_stance`, the nearest of [`Env::stances`]; otherwise, or when there
+    /// are none, the target's position moved `reward.base_stance_offset` back along
+    /// [`Env::facing`].
     pub fn stance_point(&self, shared: &TaskShared) -> [f32; 2] {
+        let r = &shared.config.reward;
+        if r.base_to_stance {
+            let pose = self.world.base_pose();
+            let p = pose.translation;
+            let yaw = heading(pose.rotation);
+            if let Some(([x, y, _], _)) =
+                nearest_stance(&self.stances, [p.x, p.y], yaw, r.stance_yaw_length)
+            {
+                return [x, y];
+            }
+        }
         let t = self.target.translation;
-        let offset = shared.config.reward.base_stance_offset;
+        let offset = r.base_stance_offset;
         if offset == 0.0 {
             // The paper's d_base, without a heading to compute every step.
             return [t.x, t.y];

@@ -46,6 +46,15 @@ pub struct RewardConfig {
     /// with the target 0.32 m ahead. Tried at 0.32 m, it made the reach and the orientation
     /// worse (TRAINING_LOG §22).
     pub base_stance_offset: f32,
+    /// Measure d_base (for the gate, r_base, the approach term and the waiting servo) to the
+    /// nearest stance that admits the target's pose ([`super::stance`], nearest as
+    /// d_stance counts it), horizontally, instead of to the target; where the target admits
+    /// none, to the point `base_stance_offset` gives. Off by default (the paper's d_base).
+    /// Why: with d_base to the target, any base within r earns the whole gated term, and
+    /// the far targets' bases stop where the arm's best is 7 cm off (TRAINING_LOG §25).
+    /// With it on, r is the distance from a stance within which the pose pays in full, so
+    /// it wants a radius of a stance's spacing (0.1 m), not of the arm's reach.
+    pub base_to_stance: bool,
     /// Weight of the leg power term.
     pub power_legs_weight: f32,
     /// μ_legs of exp(−P_legs/μ), W.
@@ -173,6 +182,7 @@ impl Default for RewardConfig {
             gate_steepness: 10.0,
             base_scale: 0.5,
             base_stance_offset: 0.0,
+            base_to_stance: false,
             power_legs_weight: 0.5,
             power_legs_scale: 450.0,
             power_arm_weight: 0.2,
