@@ -2,7 +2,10 @@
 tables): the mean position error, its paired difference from the base with the standard
 error, the mean error for near (< 0.4 m) and far (> 1 m) targets, the mean orientation error,
 the share of episodes ended by a hard constraint, the mean joint power, then the share of
-the time each constraint is violated (over all steps of all episodes).
+the time each constraint is violated (over all steps of all episodes), and last the median,
+the shares within 4 cm and within 4 cm and 8.1°, the mean over targets beyond 0.9 m, and the
+targets behind the spawn heading (|bearing| ≥ 135°): their mean, their share of the summed
+error, and their paired difference from the base (TRAINING_LOG section 26).
 
     python3 scripts/compare_reports.py REPORT_DIR [REPORT_DIR ...] [--base REPORT_DIR]
 
@@ -68,6 +71,30 @@ def summary_line(report: dict, base: dict, name: str) -> str:
         f"{100 * se:.1f}), near / far {100 * near:.0f} / {100 * far:.0f} cm, orientation "
         f"{rot:.1f}°, ended {ended:.1f} %, power {power:.1f} W\n    time violated, %: "
         + ", ".join(f"{k} {v:.3g}" for k, v in zip(names, time, strict=True))
+        + "\n    "
+        + shares_line(episodes, paired)
+    )
+
+
+def shares_line(episodes: list[dict], paired: list[dict]) -> str:
+    """The median, the shares within stage 1's 4 cm (and 8.1°), the targets over 0.9 m, and
+    those behind the spawn heading (|bearing| ≥ 135°) paired with the base's same episodes."""
+    pos = sorted(e["position_error_m"] for e in episodes)
+    n = len(pos)
+    median = pos[n // 2] if n % 2 else (pos[n // 2 - 1] + pos[n // 2]) / 2
+    within = 100 * mean([float(e["position_error_m"] <= 0.04) for e in episodes])
+    stage1 = 100 * mean(
+        [float(e["position_error_m"] <= 0.04 and e["orientation_error_deg"] <= 8.1) for e in episodes]
+    )
+    over = [e["position_error_m"] for e in episodes if e["target_distance_m"] > 0.9]
+    behind = [i for i, e in enumerate(episodes) if abs(e["target_bearing_deg"]) >= 135]
+    ours = [episodes[i]["position_error_m"] for i in behind]
+    diff, se = paired_difference(ours, [paired[i]["position_error_m"] for i in behind])
+    return (
+        f"median {100 * median:.1f} cm, within 4 cm {within:.0f} %, within 4 cm and 8.1° {stage1:.0f} %, "
+        f"over 0.9 m {100 * mean(over):.1f} cm (n {len(over)}), behind {100 * mean(ours):.1f} cm "
+        f"(n {len(ours)}, {100 * sum(ours) / sum(pos):.0f} % of the error, "
+        f"paired {100 * diff:+.1f} ± {100 * se:.1f})"
     )
 
 

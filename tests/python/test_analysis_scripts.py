@@ -21,9 +21,12 @@ def write_report(folder: Path, episodes: list[dict], seed: int = 0, power: float
     return folder
 
 
-def episode(distance: float, error: float, rot: float = 10.0, terminated=False, length=100, steps=(0, 0)):
+def episode(
+    distance: float, error: float, rot: float = 10.0, terminated=False, length=100, steps=(0, 0), bearing=0.0
+):
     return {
         "target_distance_m": distance,
+        "target_bearing_deg": bearing,
         "position_error_m": error,
         "orientation_error_deg": rot,
         "terminated": terminated,
@@ -60,6 +63,30 @@ def test_compare_reports_by_hand(tmp_path):
     assert "4 episodes, position 40.0 cm (paired -60.0 ± 12.9)" in r.stdout
     assert "near / far 10 / 60 cm, orientation 50.0°, ended 25.0 %, power 12.5 W" in r.stdout
     assert "joint_position 4.67, fall 0.333" in r.stdout
+
+
+def test_compare_reports_shares_and_the_targets_behind_by_hand(tmp_path):
+    distances = [0.3, 0.8, 1.0, 1.2]
+    base = write_report(tmp_path / "base", [episode(d, 0.5) for d in distances])
+    ours = write_report(
+        tmp_path / "ours",
+        [
+            episode(0.3, 0.03, rot=5.0),
+            episode(0.8, 0.035, rot=20.0, bearing=-134.0),
+            episode(1.0, 0.20, bearing=150.0),
+            episode(1.2, 0.50, bearing=-170.0),
+        ],
+    )
+    r = compare(str(ours), "--base", str(base))
+    assert r.returncode == 0, r.stderr
+    # Sorted errors 3, 3.5, 20, 50 cm: median (3.5 + 20) / 2 = 11.75, printed 11.8 (or 11.7 by the
+    # float's rounding: 0.035 + 0.2 is not exact). Within 4 cm: two of four; and 8.1°: one. Over
+    # 0.9 m: 20 and 50, mean 35. Behind (|bearing| ≥ 135°, so not −134°): 20 and 50, mean 35 cm,
+    # 70 of the 76.5 cm summed (92 %); against the base's 50 each, −30 and 0: mean −15, sample std
+    # 21.21, standard error 15.0.
+    assert "median 11." in r.stdout
+    assert "within 4 cm 50 %, within 4 cm and 8.1° 25 %, over 0.9 m 35.0 cm (n 2)" in r.stdout
+    assert "behind 35.0 cm (n 2, 92 % of the error, paired -15.0 ± 15.0)" in r.stdout
 
 
 def test_compare_reports_refuses_reports_that_do_not_pair(tmp_path):
