@@ -11,11 +11,16 @@ use std::sync::Arc;
 use rapier3d::prelude::*;
 use rayon::prelude::*;
 
-use crate::config::NUM_JOINTS;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::config::{NUM_JOINTS, NUM_LEG_JOINTS};
 use crate::task::constraint::{JointLimits, NUM_CONSTRAINTS};
 use crate::task::reward::SigmaSchedule;
 use crate::task::stance::StanceTable;
-use crate::task::{arm_search_bounds, Env, EpisodeInfo, TaskConfig, TaskShared, ACTION_DIM};
+use crate::task::{
+    arm_search_bounds, Env, EpisodeInfo, TaskConfig, TaskShared, ACTION_DIM, ARM_GOAL_STARTS,
+};
 use crate::world::{World, WorldTemplate};
 
 /// Where the σ schedule and the range curriculum stand ([`EnvPool::curriculum_state`]).
@@ -420,6 +425,7 @@ pub fn task_shared(config: TaskConfig, template: &Arc<WorldTemplate>) -> TaskSha
         ee_default: ee_default.normalize(),
         quadruped_links,
         stance_table: None,
+        arm_goal_starts: Vec::new(),
     };
     let r = &shared.config.reward;
     if shared.config.uses_stance_table() {
@@ -427,6 +433,19 @@ pub fn task_shared(config: TaskConfig, template: &Arc<WorldTemplate>) -> TaskSha
         // A fixed seed: the table is a fact about the robot, the same for every run.
         let table = StanceTable::build(&mut world, &s, &bounds, r.stance_samples, 0);
         shared.stance_table = Some(table);
+    }
+    if shared.config.arm_servo_goal_steps > 0 {
+        let bounds = arm_search_bounds(&shared);
+        // A fixed seed, as for the stance table: the same starts for every run.
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        shared.arm_goal_starts = (0..ARM_GOAL_STARTS)
+            .map(|_| {
+                std::array::from_fn(|i| {
+                    let [lo, hi] = bounds[NUM_LEG_JOINTS + i];
+                    rng.random_range(lo..=hi)
+                })
+            })
+            .collect();
     }
     shared
 }

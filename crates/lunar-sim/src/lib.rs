@@ -11,6 +11,7 @@
 //! [`task::Env`] (observations, rewards, constraint violations, domain
 //! randomisation) → [`env::EnvPool`] (flat buffers, auto-reset, rayon).
 
+pub mod arm_kinematics;
 pub mod config;
 pub mod env;
 pub mod ground;

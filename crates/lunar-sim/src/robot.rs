@@ -7,7 +7,8 @@ use rapier3d::glamx::EulerRot;
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
-use crate::config::{RobotConfig, FOOT_LINKS, JOINT_NAMES, NUM_FEET, NUM_JOINTS};
+use crate::arm_kinematics::{ArmChain, LinkBox};
+use crate::config::{RobotConfig, FOOT_LINKS, JOINT_NAMES, NUM_FEET, NUM_JOINTS, NUM_LEG_JOINTS};
 
 /// Collision group of the terrain.
 pub const TERRAIN_GROUP: Group = Group::GROUP_1;
@@ -91,6 +92,8 @@ pub struct RobotModel {
     pub ee_offset: Pose,
     /// Total robot mass, kg.
     pub total_mass: f32,
+    /// The arm's kinematic chain from the base to the EE, for searches that need no physics.
+    pub arm_chain: ArmChain,
 }
 
 /// Parses the URDF text and inserts the robot into a fresh [`PhysicsState`].
@@ -285,6 +288,35 @@ pub fn load_robot(urdf: &str, cfg: &RobotConfig) -> Result<(PhysicsState, RobotM
         ),
     );
 
+    let arm_links = std::array::from_fn(|i| joints[NUM_LEG_JOINTS + i].link);
+    let mb = state
+        .multibody_joints
+        .get_multibody(multibody)
+        .ok_or("multibody vanished")?;
+    // Each link's collision boxes: its colliders' local bounding boxes, in the link's frame.
+    let boxes = |id: usize| -> Vec<LinkBox> {
+        let Some(i) = links.iter().position(|l| l.link == id) else {
+            return Vec::new();
+        };
+        handles.links[i]
+            .colliders
+            .iter()
+            .map(|c| {
+                let collider = &state.colliders[c.handle];
+                let aabb = collider.shape().compute_local_aabb();
+                let local = collider
+                    .position_wrt_parent()
+                    .copied()
+                    .unwrap_or(Pose::IDENTITY);
+                LinkBox {
+                    centre: local * Pose::from_translation(aabb.center()),
+                    half_extents: aabb.half_extents(),
+                }
+            })
+            .collect()
+    };
+    let arm_chain = ArmChain::from_multibody(mb, links[ee_link].link, arm_links, ee_offset, boxes)?;
+
     let model = RobotModel {
         multibody,
         links,
@@ -295,6 +327,7 @@ pub fn load_robot(urdf: &str, cfg: &RobotConfig) -> Result<(PhysicsState, RobotM
         ee_link,
         ee_offset,
         total_mass: link_masses.iter().sum(),
+        arm_chain,
     };
     Ok((state, model))
 }

@@ -13,6 +13,7 @@ use std::sync::Arc;
 
 use rapier3d::prelude::*;
 
+use crate::arm_kinematics::{coordinate_descent, ArmChain};
 use crate::config::{
     WorldConfig, DEFAULT_URDF, NUM_ARM_JOINTS, NUM_FEET, NUM_JOINTS, NUM_LEG_JOINTS,
 };
@@ -478,39 +479,37 @@ impl World {
     }
 
     /// The arm joints that minimise `cost` of the EE pose with the robot at `state`,
-    /// searched kinematically: coordinate descent over the six arm joints within
-    /// `bounds` (rad), from `state.q`, in steps of 0.4 rad halved down to 1 mrad, each
-    /// pose put in place by [`World::reset`] (which leaves the world at the last one
-    /// tried). Returns the best joints (the legs' as in `state`) and their cost. Why:
-    /// the probes ask what the arm alone could do from a given stance.
+    /// searched kinematically: [`coordinate_descent`] over the six arm joints within
+    /// `bounds` (rad), from `state.q`, each pose put in place by [`World::reset`] (which
+    /// leaves the world at the last one tried). Returns the best joints (the legs' as in
+    /// `state`) and their cost. Why: the probes ask what the arm alone could do from a
+    /// given stance; [`ArmChain`] does the same far faster where no contact matters.
     pub fn arm_search(
         &mut self,
         state: &RobotState,
         bounds: &[[f32; 2]; NUM_JOINTS],
         cost: impl Fn(Pose) -> f32,
     ) -> ([f32; NUM_JOINTS], f32) {
-        let mut at = |q: &[f32; NUM_JOINTS]| {
-            self.reset(&RobotState { q: *q, ..*state });
-            cost(self.ee_pose())
+        let with_arm = |arm: &[f32; NUM_ARM_JOINTS]| {
+            let mut q = state.q;
+            q[NUM_LEG_JOINTS..].copy_from_slice(arm);
+            q
         };
-        let (mut q, mut best, mut step) = (state.q, at(&state.q), 0.4f32);
-        while step > 1e-3 {
-            let mut improved = false;
-            for j in NUM_LEG_JOINTS..NUM_JOINTS {
-                for sign in [-1.0f32, 1.0] {
-                    let mut c = q;
-                    c[j] = (c[j] + sign * step).clamp(bounds[j][0], bounds[j][1]);
-                    let e = at(&c);
-                    if e < best {
-                        (best, q, improved) = (e, c, true);
-                    }
-                }
-            }
-            if !improved {
-                step *= 0.5;
-            }
-        }
-        (q, best)
+        let arm_bounds = std::array::from_fn(|i| bounds[NUM_LEG_JOINTS + i]);
+        let start = std::array::from_fn(|i| state.q[NUM_LEG_JOINTS + i]);
+        let (arm, best) = coordinate_descent(start, &arm_bounds, |arm| {
+            self.reset(&RobotState {
+                q: with_arm(arm),
+                ..*state
+            });
+            cost(self.ee_pose())
+        });
+        (with_arm(&arm), best)
+    }
+
+    /// The arm's kinematic chain from the base to the EE (the same for every world).
+    pub fn arm_chain(&self) -> &ArmChain {
+        &self.template.model.arm_chain
     }
 
     /// Jacobian of the EE frame's twist in the world (rows: linear velocity of the EE

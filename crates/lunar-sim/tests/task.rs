@@ -15,6 +15,7 @@ use lunar_sim::task::reward::{
 };
 use lunar_sim::task::{wrap_angle, TaskConfig, ACTION_DIM, EE_ERROR_LAYOUT, OBS_DIM, OBS_LAYOUT};
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
+use rand::{Rng, SeedableRng};
 use rapier3d::prelude::*;
 
 fn close(a: f32, b: f32, tol: f32) -> bool {
@@ -1538,6 +1539,11 @@ fn twist_servo(
             }
         }
     }
+    final_errors(&p)
+}
+
+/// Each env's EE position (m) and orientation (rad) errors against its target.
+fn final_errors(p: &EnvPool) -> Vec<(f32, f32)> {
     p.envs()
         .iter()
         .map(|env| {
@@ -1657,4 +1663,78 @@ fn ee_twist_actions_servo_the_ee_onto_a_target_within_reach() {
         .validate()
         .unwrap_err()
         .contains("arm_twist_scale must be >= 0"));
+}
+
+/// Standing on flat ground with the arm left to the servo: env e's target is the EE's pose
+/// at `arms[e]` (the arm's joints, rad) from the base's spawn pose. Returns each env's
+/// final position (m) and orientation (rad) errors after `steps` policy steps.
+fn standing_servo(cfg: TaskConfig, arms: &[[f32; 6]], steps: usize) -> Vec<(f32, f32)> {
+    let n = arms.len();
+    let mut p = pool(cfg, n);
+    for (env, arm) in p.envs_mut().iter_mut().zip(arms) {
+        let base = env.world().base_pose();
+        let target = env.world().arm_chain().ee_pose(base, arm);
+        env.set_target(target);
+    }
+    for _ in 0..steps {
+        p.step(&zero_actions(n)).expect("steps");
+    }
+    final_errors(&p)
+}
+
+#[test]
+fn the_goal_servo_takes_poses_the_ee_servo_stops_short_of() {
+    let mut cfg = twist_task();
+    cfg.arm_servo_gain = 4.0;
+    cfg.arm_twist_position_first = true;
+    cfg.arm_residual_scale = 0.0;
+    // Poses the arm can take from where it stands: random joints within the servo's clamp
+    // whose collision boxes stay 5 cm above the ground.
+    let p = pool(cfg.clone(), 1);
+    let bounds: [[f32; 2]; 6] =
+        std::array::from_fn(|i| lunar_sim::task::arm_target_bounds(p.shared(), 12 + i));
+    let world = p.envs()[0].world();
+    let (base, ground) = (world.base_pose(), world.ground().height_at(0.0, 0.0));
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let mut arms = Vec::new();
+    while arms.len() < 12 {
+        let arm: [f32; 6] = std::array::from_fn(|i| rng.random_range(bounds[i][0]..=bounds[i][1]));
+        let mut lowest = f32::INFINITY;
+        world
+            .arm_chain()
+            .ee_pose_with_box_bottoms(base, &arm, |_, _, z| lowest = lowest.min(z));
+        if lowest > ground + 0.05 {
+            arms.push(arm);
+        }
+    }
+    let local = standing_servo(cfg.clone(), &arms, 250);
+    cfg.arm_servo_goal_steps = 5;
+    cfg.arm_goal_orientation_weight = 0.3;
+    let goal = standing_servo(cfg.clone(), &arms, 250);
+    // When written: the goal servo left 0.2–2.5 cm and 0.1–2.2° (0.7 cm on average), the
+    // EE servo 0.3–14 cm and 9–173°, more than 10° on 10 of the 12.
+    for (e, (pos, rot)) in goal.iter().enumerate() {
+        assert!(
+            *pos < 0.03 && *rot < 3f32.to_radians(),
+            "goal servo, pose {e}: {:.2} cm and {:.1} deg left",
+            100.0 * pos,
+            rot.to_degrees()
+        );
+    }
+    let mean_position = goal.iter().map(|e| e.0).sum::<f32>() / goal.len() as f32;
+    assert!(mean_position < 0.01, "{mean_position} m on average");
+    let stopped = local
+        .iter()
+        .filter(|(_, rot)| *rot > 10f32.to_radians())
+        .count();
+    assert!(
+        stopped >= arms.len() / 2,
+        "the EE servo should stop short of most of these, not {stopped}: {local:?}"
+    );
+    cfg.arm_servo_gain = 0.0;
+    cfg.arm_residual_scale = 1.0;
+    assert!(cfg
+        .validate()
+        .unwrap_err()
+        .contains("arm_servo_goal_steps needs arm_servo_gain > 0"));
 }

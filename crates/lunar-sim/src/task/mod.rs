@@ -15,6 +15,7 @@ use rand_distr::{Distribution, StandardNormal};
 use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::arm_kinematics::coordinate_descent;
 use crate::config::{WorldConfig, NUM_ARM_JOINTS, NUM_JOINTS, NUM_LEG_JOINTS};
 use crate::world::{heading, World, SCAN_POINTS};
 use command::{rotation_angle, sample_target, CommandConfig};
@@ -40,6 +41,56 @@ pub const ARM_IK_DAMPING: f32 = 0.05;
 /// Why: the PD lags a moving target and overshoots when it stops, so a target moving at
 /// the limit itself would break the joint-speed constraint.
 pub const ARM_TWIST_SPEED_SHARE: f32 = 0.5;
+
+/// Random arm configurations that the joint-space goal's search also starts from
+/// (`arm_servo_goal_steps`). Why many: from the final stances of `arm-servo-pf-bs` at 6400,
+/// 8 starts found poses 2.1 cm off on average, the final joints alone 5.1 cm (TRAINING_LOG
+/// §26), and a start costs 30 forward kinematics.
+pub const ARM_GOAL_STARTS: usize = 16;
+
+/// How far above the terrain the lowest corner of every collision box the arm moves should
+/// stay in the goal's search, m (the terrain's height read under the box's centre). Why:
+/// an arm touching the terrain is body contact, a hard constraint. On `arm-servo-pf-bs` at
+/// 6400 with the robot standing, a first goal that checked only the link origins (4 cm) put
+/// the gripper on the terrain in 66 of 256 episodes. The boxes, the way's check
+/// ([`ARM_GOAL_PATH_POINTS`]) and the joints kept to a straight line brought that to 4, against
+/// 1 for the EE servo (TRAINING_LOG §27).
+pub const ARM_GOAL_CLEARANCE: f32 = 0.06;
+
+/// The goal's cost per metre a box's corner dips below [`ARM_GOAL_CLEARANCE`], m/m.
+pub const ARM_GOAL_CLEARANCE_WEIGHT: f32 = 10.0;
+
+/// How close to the goal every arm joint must be, rad, for the servo to follow the EE's
+/// error instead (`arm_servo_goal_steps`).
+pub const ARM_GOAL_NEAR: f32 = 0.15;
+
+/// Metres of the goal's cost that a radian of the arm's travel to it costs when the
+/// search picks between the poses of its starts (the largest joint's turn from where the
+/// arm is), m/rad. Why: of two poses of about the same cost, the nearer is reached sooner,
+/// and the arm's travel makes the goal it is already turning to the nearer one.
+pub const ARM_GOAL_TRAVEL_WEIGHT: f32 = 0.01;
+
+/// Points along the straight joint-space way to a goal at which the search checks the
+/// arm's clearance (`arm_servo_goal_steps`). Why: the servo turns the joints, not the EE,
+/// towards the goal, and a straight line in joint space can sweep the gripper through the
+/// terrain between two poses clear of it.
+pub const ARM_GOAL_PATH_POINTS: usize = 8;
+
+/// How much more the arm's own pose must cost than the goal's (m) for the servo to turn
+/// the joints to the goal instead of following the EE's error (`arm_servo_goal_steps`).
+pub const ARM_GOAL_ENGAGE: f32 = 0.05;
+
+/// Damped least-squares steps per start of the goal's search
+/// ([`crate::arm_kinematics::ArmChain::solve_pose`]).
+pub const ARM_GOAL_ITERATIONS: usize = 30;
+
+/// How much lower (cost, m) a pose from another start must be to replace the refined last
+/// goal. Why: two poses of nearly the same cost can lie far apart in joint space. A target
+/// behind the robot is reached with the waist near +π or near −π, and the refined goal at
+/// the waist's clamp is a centimetre or two off. With a 1 cm margin the goal flipped between
+/// the two every few searches, and the standing arm ended 19 cm off; with 3 cm it ends
+/// within 0.3 cm (pose 2 of `the_goal_servo_takes_poses_the_ee_servo_stops_short_of`).
+pub const ARM_GOAL_SWITCH_MARGIN: f32 = 0.03;
 
 /// Named slices of the observation vector, in order (all in the base frame).
 pub const OBS_LAYOUT: [(&str, Range<usize>); 10] = [
@@ -223,6 +274,40 @@ pub struct TaskConfig {
     /// correction costs 4 cm and 17° against the same policy with its arm actions at zero
     /// (`servo_probe`, TRAINING_LOG §22).
     pub arm_residual_scale: f32,
+    /// With the servo, every this many policy steps (and whenever a target is drawn or
+    /// set) a kinematic search over [`crate::arm_kinematics::ArmChain`] from the base's
+    /// current pose sets a joint-space goal for the arm ([`Env::arm_goal`]). 0, the
+    /// default, is off.
+    ///
+    /// The search minimises position error + `arm_goal_orientation_weight` × orientation
+    /// error, plus [`ARM_GOAL_CLEARANCE_WEIGHT`] per metre that a collision box of the arm
+    /// dips below [`ARM_GOAL_CLEARANCE`] above the terrain. It takes damped least-squares
+    /// steps ([`crate::arm_kinematics::ArmChain::solve_pose`]) from the last goal, the
+    /// arm's joints and [`ARM_GOAL_STARTS`] fixed random starts. It picks by cost, plus
+    /// [`ARM_GOAL_TRAVEL_WEIGHT`] × the arm's travel and the clearance's cost of the mean dip
+    /// along the straight way there ([`ARM_GOAL_PATH_POINTS`]). A new pose replaces the last
+    /// goal only if it is [`ARM_GOAL_SWITCH_MARGIN`] better, and a [`coordinate_descent`] on
+    /// the whole cost from the best ends the search.
+    ///
+    /// Until the next search, the servo turns each arm joint towards the goal, if the arm's
+    /// own pose costs [`ARM_GOAL_ENGAGE`] more than the goal's and a joint is over
+    /// [`ARM_GOAL_NEAR`] from it. It does so at `arm_servo_gain` × the joint's error, rad/s,
+    /// every joint slowed alike when one would pass its cap (the EE servo's), and through
+    /// the default pose when the straight way dips and that way dips less. Otherwise it
+    /// follows the EE's error, as without a goal. `arm_servo_waits` scales the EE servo
+    /// only, not the goal's joint speeds.
+    ///
+    /// Why: the velocity servo follows the local error and stops in a local minimum. From
+    /// where `arm-servo-pf-bs`'s bases stop, it ends 9.0 cm off, where the arm has a pose
+    /// 2.1 cm off from the best of 8 random starts (`pose_probe`, TRAINING_LOG §26). Why
+    /// the EE servo near the goal: searched from a base that the arm's own swing rocks, the
+    /// goal moves by tenths of a radian from one search to the next, and on a standing
+    /// robot the arm chased it 2–12 cm around a pose within reach (TRAINING_LOG §27). The
+    /// EE's error does not move with the base's rocking.
+    pub arm_servo_goal_steps: usize,
+    /// Metres of position error that one radian of orientation error costs in the goal's
+    /// search (`arm_servo_goal_steps`), m/rad.
+    pub arm_goal_orientation_weight: f32,
     /// Target sampling.
     pub command: CommandConfig,
     /// Reward terms.
@@ -264,6 +349,8 @@ impl Default for TaskConfig {
             arm_twist_position_slack: 0.0,
             arm_servo_waits: false,
             arm_residual_scale: 1.0,
+            arm_servo_goal_steps: 0,
+            arm_goal_orientation_weight: 0.05,
             command: CommandConfig::default(),
             reward: RewardConfig::default(),
             constraints: ConstraintConfig::default(),
@@ -338,6 +425,12 @@ impl TaskConfig {
             return Err(
                 "arm_residual_scale must be in 0..=1, and below 1 needs arm_servo_gain > 0".into(),
             );
+        }
+        if self.arm_servo_goal_steps > 0 && self.arm_servo_gain <= 0.0 {
+            return Err("arm_servo_goal_steps needs arm_servo_gain > 0".into());
+        }
+        if !(0.0..=10.0).contains(&self.arm_goal_orientation_weight) {
+            return Err("arm_goal_orientation_weight must be in 0..=10 m/rad".into());
         }
         if !(0.0..=0.5).contains(&self.arm_target_margin) {
             return Err("arm_target_margin must be in 0..=0.5 rad".into());
@@ -490,6 +583,9 @@ pub struct TaskShared {
     /// The arm's reach from a standing base, for the stance term and observation; built
     /// only when [`TaskConfig::uses_stance_table`].
     pub stance_table: Option<StanceTable>,
+    /// The joint-space goal's fixed random starts within the arm's clamp
+    /// ([`ARM_GOAL_STARTS`] of them; empty unless `arm_servo_goal_steps` > 0), rad.
+    pub arm_goal_starts: Vec<[f32; NUM_ARM_JOINTS]>,
 }
 
 /// One environment: a world plus the task's state.
@@ -514,6 +610,15 @@ pub struct Env {
     foot_friction: f32,
     /// The stances that admit the target's pose (empty without a stance table).
     stances: Vec<Stance>,
+    /// The arm's joint-space goal (`arm_servo_goal_steps`), rad.
+    arm_goal: [f32; NUM_ARM_JOINTS],
+    /// Whether the goal must be searched again before the next step (a new target).
+    arm_goal_stale: bool,
+    /// The joints the goal servo turns to: the goal, or the default pose on the way to it, rad.
+    arm_waypoint: [f32; NUM_ARM_JOINTS],
+    /// Whether the servo turns the joints to the goal (the arm's own pose is worse than the
+    /// goal's) or follows the EE's error, as it does without a goal.
+    arm_goal_active: bool,
 }
 
 /// What one policy step of one environment returns (besides its observation).
@@ -634,6 +739,14 @@ impl Env {
             mass_scale: 1.0,
             foot_friction: shared.config.world.robot.foot_friction,
             stances: Vec::new(),
+            arm_goal: std::array::from_fn(|i| {
+                shared.config.world.robot.default_q[NUM_LEG_JOINTS + i]
+            }),
+            arm_goal_stale: true,
+            arm_waypoint: std::array::from_fn(|i| {
+                shared.config.world.robot.default_q[NUM_LEG_JOINTS + i]
+            }),
+            arm_goal_active: false,
         }
     }
 
@@ -657,6 +770,96 @@ impl Env {
     /// observation.
     pub fn set_target(&mut self, target: Pose) {
         self.target = target;
+        self.arm_goal_stale = true;
+    }
+
+    /// The arm's joint-space goal (`arm_servo_goal_steps`; the default pose's arm joints
+    /// until the first search), rad.
+    pub fn arm_goal(&self) -> [f32; NUM_ARM_JOINTS] {
+        self.arm_goal
+    }
+
+    /// Searches the arm's joint-space goal from the base's current pose
+    /// (`arm_servo_goal_steps`): the cost and the starts as documented there.
+    pub fn plan_arm_goal(&mut self, shared: &TaskShared) {
+        let cfg = &shared.config;
+        let chain = self.world.arm_chain();
+        let ground = self.world.ground();
+        let base = self.world.base_pose();
+        let target = self.target;
+        let weight = cfg.arm_goal_orientation_weight;
+        let bounds: [[f32; 2]; NUM_ARM_JOINTS] =
+            std::array::from_fn(|i| arm_target_bounds(shared, NUM_LEG_JOINTS + i));
+        // How far the arm's boxes dip below the clearance, summed, m; and the EE's pose.
+        let dip = |q: &[f32; NUM_ARM_JOINTS]| {
+            let mut dip = 0.0;
+            let ee = chain.ee_pose_with_box_bottoms(base, q, |x, y, z| {
+                dip += (ARM_GOAL_CLEARANCE - (z - ground.height_at(x, y))).max(0.0);
+            });
+            (dip, ee)
+        };
+        let cost = |q: &[f32; NUM_ARM_JOINTS]| {
+            let (dip, ee) = dip(q);
+            (ee.translation - target.translation).length()
+                + weight * rotation_angle(ee.rotation, target.rotation)
+                + ARM_GOAL_CLEARANCE_WEIGHT * dip
+        };
+        // The mean dip along the straight line in joint space, which the servo roughly
+        // follows, m.
+        let path_dip = |from: &[f32; NUM_ARM_JOINTS], to: &[f32; NUM_ARM_JOINTS]| {
+            (1..=ARM_GOAL_PATH_POINTS)
+                .map(|k| {
+                    let t = k as f32 / ARM_GOAL_PATH_POINTS as f32;
+                    dip(&std::array::from_fn(|i| from[i] + t * (to[i] - from[i]))).0
+                })
+                .sum::<f32>()
+                / ARM_GOAL_PATH_POINTS as f32
+        };
+        let solve = |start: [f32; NUM_ARM_JOINTS]| {
+            let q = chain.solve_pose(base, start, &bounds, target, weight, ARM_GOAL_ITERATIONS);
+            (q, cost(&q))
+        };
+        let joints: [f32; NUM_ARM_JOINTS] = std::array::from_fn(|i| {
+            self.world.q()[NUM_LEG_JOINTS + i].clamp(bounds[i][0], bounds[i][1])
+        });
+        // A pose's cost plus the way the arm has to turn to it, and the way's dip.
+        let score = |(q, c): ([f32; NUM_ARM_JOINTS], f32)| {
+            let travel = q
+                .iter()
+                .zip(&joints)
+                .map(|(g, j)| (g - j).abs())
+                .fold(0.0, f32::max);
+            let way = ARM_GOAL_CLEARANCE_WEIGHT * path_dip(&joints, &q);
+            (q, c + ARM_GOAL_TRAVEL_WEIGHT * travel + way)
+        };
+        let (mut best, refined_score) = score(solve(self.arm_goal));
+        let mut best_score = refined_score - ARM_GOAL_SWITCH_MARGIN;
+        for start in std::iter::once(&joints).chain(&shared.arm_goal_starts) {
+            let (q, c) = score(solve(*start));
+            if c < best_score {
+                (best, best_score) = (q, c);
+            }
+        }
+        // The steps know nothing of the terrain: descend on the whole cost from the best.
+        let (goal, goal_cost) = coordinate_descent(best, &bounds, cost);
+        self.arm_goal = goal;
+        // Through the default pose when the straight way dips and that way dips less.
+        let stow: [f32; NUM_ARM_JOINTS] = std::array::from_fn(|i| {
+            let j = NUM_LEG_JOINTS + i;
+            cfg.world.robot.default_q[j].clamp(bounds[i][0], bounds[i][1])
+        });
+        let direct = path_dip(&joints, &goal);
+        let via_stow = direct > 0.0 && path_dip(&joints, &stow) + path_dip(&stow, &goal) < direct;
+        self.arm_waypoint = if via_stow { stow } else { goal };
+        let apart = self
+            .arm_waypoint
+            .iter()
+            .zip(&joints)
+            .map(|(g, q)| (g - q).abs())
+            .fold(0.0, f32::max);
+        self.arm_goal_active =
+            via_stow || (apart > ARM_GOAL_NEAR && cost(&joints) > goal_cost + ARM_GOAL_ENGAGE);
+        self.arm_goal_stale = false;
     }
 
     /// The action delay drawn at reset, in physics steps.
@@ -734,6 +937,10 @@ impl Env {
         self.previous_action = [0.0; NUM_JOINTS];
         self.pd_target = cfg.world.robot.default_q;
         self.step = 0;
+        self.arm_goal = std::array::from_fn(|i| state.q[NUM_LEG_JOINTS + i]);
+        self.arm_waypoint = self.arm_goal;
+        self.arm_goal_active = false;
+        self.arm_goal_stale = true;
         let t = self.target.translation;
         self.episode = EpisodeInfo {
             target_distance: ((t.x - x).powi(2) + (t.y - y).powi(2)).sqrt(),
@@ -821,7 +1028,8 @@ impl Env {
         let mut v = rotation * (share * lin * Vector::new(a[0], a[1], a[2]));
         let mut w = rotation * (share * ang * Vector::new(a[3], a[4], a[5]));
         let mut within_slack = false;
-        if cfg.arm_servo_gain > 0.0 {
+        let goal_servo = cfg.arm_servo_goal_steps > 0 && self.arm_goal_active;
+        if cfg.arm_servo_gain > 0.0 && !goal_servo {
             let (position, turn) = self.ee_error();
             within_slack = position.length() < cfg.arm_twist_position_slack;
             // The servo's own share, 1 − g(d_base) while it waits for the base.
@@ -879,10 +1087,23 @@ impl Env {
         } else {
             damped_least_squares(&jac, &nalgebra::Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z))
         };
-        std::array::from_fn(|i| {
-            let cap = ARM_TWIST_SPEED_SHARE * shared.limits.velocity[NUM_LEG_JOINTS + i];
-            speeds[i].clamp(-cap, cap)
-        })
+        let q = self.world.q();
+        let cap = |i: usize| ARM_TWIST_SPEED_SHARE * shared.limits.velocity[NUM_LEG_JOINTS + i];
+        // The goal servo acts on the joints' measured angles, so the PD target keeps moving
+        // until the joint itself is there (the arm sags under gravity), and it slows every
+        // joint alike when one would pass its cap, so that the joints move along the
+        // straight line whose clearance the search checked.
+        let mut goal = [0.0f32; NUM_ARM_JOINTS];
+        if goal_servo {
+            for (i, g) in goal.iter_mut().enumerate() {
+                *g = cfg.arm_servo_gain * (self.arm_waypoint[i] - q[NUM_LEG_JOINTS + i]);
+            }
+            let over = (0..NUM_ARM_JOINTS)
+                .map(|i| goal[i].abs() / cap(i))
+                .fold(1.0, f32::max);
+            goal.iter_mut().for_each(|g| *g /= over);
+        }
+        std::array::from_fn(|i| (speeds[i] + goal[i]).clamp(-cap(i), cap(i)))
     }
 
     /// One policy step: `action` (clipped, scaled, offset from the default
@@ -898,6 +1119,10 @@ impl Env {
         }
         for j in 0..NUM_LEG_JOINTS {
             self.pd_target[j] = robot.default_q[j] + cfg.action_scale_legs * self.action[j];
+        }
+        let goal_steps = cfg.arm_servo_goal_steps;
+        if goal_steps > 0 && (self.arm_goal_stale || self.step.is_multiple_of(goal_steps)) {
+            self.plan_arm_goal(shared);
         }
         if cfg.arm_integrates() {
             let speeds = if cfg.arm_twist() {
@@ -1010,6 +1235,7 @@ impl Env {
             heading(pose.rotation),
             shared.ee_default,
         );
+        self.arm_goal_stale = true;
         self.update_stances(shared);
     }
 
