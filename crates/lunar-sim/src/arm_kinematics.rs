@@ -111,7 +111,7 @@ impl ArmChain {
     /// World pose of the EE with the base (root link) at `base` and the arm's joints at
     /// `q`, rad.
     pub fn ee_pose(&self, base: Pose, q: &[f32; NUM_ARM_JOINTS]) -> Pose {
-        self.ee_pose_with_links(base, q, &mut [])
+        self.walk(base, q, |_, _, _| {})
     }
 
     /// [`ArmChain::ee_pose`], writing the world origin of each link on the chain (base
@@ -122,15 +122,33 @@ impl ArmChain {
         q: &[f32; NUM_ARM_JOINTS],
         origins: &mut [Vector],
     ) -> Pose {
-        let mut pose = base;
-        for (k, link) in self.links.iter().enumerate() {
-            let turn = link
-                .arm_joint
-                .map_or(Rotation::IDENTITY, |j| Rotation::from_rotation_x(q[j]));
-            pose = pose * link.frame1 * Pose::from_rotation(turn) * link.frame2_inverse;
+        let mut k = 0;
+        self.walk(base, q, |_, _, pose| {
             if let Some(o) = origins.get_mut(k) {
                 *o = pose.translation;
             }
+            k += 1;
+        })
+    }
+
+    /// Composes the chain from `base` with the arm's joints at `q`, rad, calling `visit`
+    /// for each link with the link, its joint's frame in the world (before the joint's
+    /// turn) and the link's world pose; returns the EE's world pose. The one walk that
+    /// every reading of the chain shares.
+    fn walk(
+        &self,
+        base: Pose,
+        q: &[f32; NUM_ARM_JOINTS],
+        mut visit: impl FnMut(&ChainLink, Pose, Pose),
+    ) -> Pose {
+        let mut pose = base;
+        for link in &self.links {
+            let frame = pose * link.frame1;
+            let turn = link
+                .arm_joint
+                .map_or(Rotation::IDENTITY, |j| Rotation::from_rotation_x(q[j]));
+            pose = frame * Pose::from_rotation(turn) * link.frame2_inverse;
+            visit(link, frame, pose);
         }
         pose * self.ee_offset
     }
@@ -145,19 +163,11 @@ impl ArmChain {
         q: &[f32; NUM_ARM_JOINTS],
     ) -> (Pose, nalgebra::SMatrix<f32, 6, NUM_ARM_JOINTS>) {
         let mut axes = [(Vector::ZERO, Vector::ZERO); NUM_ARM_JOINTS];
-        let mut pose = base;
-        for link in &self.links {
-            let frame = pose * link.frame1;
-            let turn = match link.arm_joint {
-                Some(j) => {
-                    axes[j] = (frame.rotation * Vector::X, frame.translation);
-                    Rotation::from_rotation_x(q[j])
-                }
-                None => Rotation::IDENTITY,
-            };
-            pose = frame * Pose::from_rotation(turn) * link.frame2_inverse;
-        }
-        let ee = pose * self.ee_offset;
+        let ee = self.walk(base, q, |link, frame, _| {
+            if let Some(j) = link.arm_joint {
+                axes[j] = (frame.rotation * Vector::X, frame.translation);
+            }
+        });
         let mut jac = nalgebra::SMatrix::<f32, 6, NUM_ARM_JOINTS>::zeros();
         for (i, (axis, at)) in axes.iter().enumerate() {
             let v = axis.cross(ee.translation - *at);
@@ -230,12 +240,7 @@ impl ArmChain {
         q: &[f32; NUM_ARM_JOINTS],
         mut lowest: impl FnMut(f32, f32, f32),
     ) -> Pose {
-        let mut pose = base;
-        for link in &self.links {
-            let turn = link
-                .arm_joint
-                .map_or(Rotation::IDENTITY, |j| Rotation::from_rotation_x(q[j]));
-            pose = pose * link.frame1 * Pose::from_rotation(turn) * link.frame2_inverse;
+        self.walk(base, q, |link, _, pose| {
             for b in &link.boxes {
                 let centre = pose * b.centre;
                 // The box's axes' z components: the lowest corner sits Σ|zᵢ|·hᵢ below.
@@ -245,8 +250,7 @@ impl ArmChain {
                 let c = centre.translation;
                 lowest(c.x, c.y, c.z - drop);
             }
-        }
-        pose * self.ee_offset
+        })
     }
 }
 
