@@ -4,7 +4,8 @@
 //! Why: a kinematic search through [`crate::world::World::reset`] clones the whole physics
 //! state for every pose it tries (about a millisecond for a search), which is fine for a
 //! probe and far too slow inside an environment step. The chain here is read once from the
-//! multibody's joint frames and composes seven poses per evaluation.
+//! multibody's joint frames and composes three poses for each of its six links per
+//! evaluation.
 
 use rapier3d::dynamics::Multibody;
 use rapier3d::prelude::{Pose, Rotation, Vector};

@@ -18,6 +18,11 @@ pub const NUM_ARM_JOINTS: usize = NUM_JOINTS - NUM_LEG_JOINTS;
 /// Number of feet, in the order FL, FR, RL, RR.
 pub const NUM_FEET: usize = 4;
 
+/// The arm's part of a joint-indexed array (joints, targets, bounds), in joint order.
+pub fn arm_part<T: Copy>(joints: &[T; NUM_JOINTS]) -> [T; NUM_ARM_JOINTS] {
+    std::array::from_fn(|i| joints[NUM_LEG_JOINTS + i])
+}
+
 /// URDF joint names in the fixed order used by every array of the project
 /// (observations, actions, torques): FL, FR, RL, RR legs (hip, thigh, calf), then
 /// the arm from the waist to the wrist rotation.

@@ -14,7 +14,7 @@ use rayon::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::config::{NUM_JOINTS, NUM_LEG_JOINTS};
+use crate::config::{arm_part, NUM_JOINTS};
 use crate::task::constraint::{JointLimits, NUM_CONSTRAINTS};
 use crate::task::reward::SigmaSchedule;
 use crate::task::stance::StanceTable;
@@ -435,16 +435,11 @@ pub fn task_shared(config: TaskConfig, template: &Arc<WorldTemplate>) -> TaskSha
         shared.stance_table = Some(table);
     }
     if shared.config.arm_servo_goal_steps > 0 {
-        let bounds = arm_search_bounds(&shared);
+        let bounds = arm_part(&arm_search_bounds(&shared));
         // A fixed seed, as for the stance table: the same starts for every run.
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         shared.arm_goal_starts = (0..ARM_GOAL_STARTS)
-            .map(|_| {
-                std::array::from_fn(|i| {
-                    let [lo, hi] = bounds[NUM_LEG_JOINTS + i];
-                    rng.random_range(lo..=hi)
-                })
-            })
+            .map(|_| bounds.map(|[lo, hi]| rng.random_range(lo..=hi)))
             .collect();
     }
     shared

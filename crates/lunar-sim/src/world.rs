@@ -15,7 +15,7 @@ use rapier3d::prelude::*;
 
 use crate::arm_kinematics::{coordinate_descent, ArmChain};
 use crate::config::{
-    WorldConfig, DEFAULT_URDF, NUM_ARM_JOINTS, NUM_FEET, NUM_JOINTS, NUM_LEG_JOINTS,
+    arm_part, WorldConfig, DEFAULT_URDF, NUM_ARM_JOINTS, NUM_FEET, NUM_JOINTS, NUM_LEG_JOINTS,
 };
 use crate::ground::Ground;
 use crate::robot::{load_robot, PhysicsState, RobotModel, ROBOT_GROUP, TERRAIN_GROUP};
@@ -495,9 +495,7 @@ impl World {
             q[NUM_LEG_JOINTS..].copy_from_slice(arm);
             q
         };
-        let arm_bounds = std::array::from_fn(|i| bounds[NUM_LEG_JOINTS + i]);
-        let start = std::array::from_fn(|i| state.q[NUM_LEG_JOINTS + i]);
-        let (arm, best) = coordinate_descent(start, &arm_bounds, |arm| {
+        let (arm, best) = coordinate_descent(arm_part(&state.q), &arm_part(bounds), |arm| {
             self.reset(&RobotState {
                 q: with_arm(arm),
                 ..*state

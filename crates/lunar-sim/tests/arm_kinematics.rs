@@ -59,6 +59,8 @@ fn the_chain_puts_the_ee_where_rapier_does() {
         world.reset(&s);
         let truth = world.ee_pose();
         let chain = world.arm_chain();
+        // The WX250s's six links, waist to gripper, as the module's docs say.
+        assert_eq!(chain.num_links(), 6);
         let mut origins = vec![Vector::ZERO; chain.num_links()];
         let base = Pose::from_parts(s.base_position, s.base_rotation);
         let ee = chain.ee_pose_with_links(base, &arm(&s.q), &mut origins);

@@ -16,7 +16,7 @@ use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::arm_kinematics::coordinate_descent;
-use crate::config::{WorldConfig, NUM_ARM_JOINTS, NUM_JOINTS, NUM_LEG_JOINTS};
+use crate::config::{arm_part, WorldConfig, NUM_ARM_JOINTS, NUM_JOINTS, NUM_LEG_JOINTS};
 use crate::world::{heading, World, SCAN_POINTS};
 use command::{rotation_angle, sample_target, CommandConfig};
 use constraint::{
@@ -654,6 +654,15 @@ pub fn arm_search_bounds(shared: &TaskShared) -> [[f32; 2]; NUM_JOINTS] {
     bounds
 }
 
+/// The largest of the arm joints' differences between `a` and `b`, rad: how far the
+/// slowest joint has to turn, with every joint at the same speed.
+fn largest_turn(a: &[f32; NUM_ARM_JOINTS], b: &[f32; NUM_ARM_JOINTS]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
 /// Damped least squares for an R-row task on the arm's joints: q̇ = Aᵀ(AAᵀ + λ²I)⁻¹b, with
 /// λ = [`ARM_IK_DAMPING`]. Why damped: near a singularity the plain pseudo-inverse asks for
 /// unbounded joint speeds.
@@ -739,13 +748,9 @@ impl Env {
             mass_scale: 1.0,
             foot_friction: shared.config.world.robot.foot_friction,
             stances: Vec::new(),
-            arm_goal: std::array::from_fn(|i| {
-                shared.config.world.robot.default_q[NUM_LEG_JOINTS + i]
-            }),
+            arm_goal: arm_part(&shared.config.world.robot.default_q),
             arm_goal_stale: true,
-            arm_waypoint: std::array::from_fn(|i| {
-                shared.config.world.robot.default_q[NUM_LEG_JOINTS + i]
-            }),
+            arm_waypoint: arm_part(&shared.config.world.robot.default_q),
             arm_goal_active: false,
         }
     }
@@ -788,8 +793,10 @@ impl Env {
         let base = self.world.base_pose();
         let target = self.target;
         let weight = cfg.arm_goal_orientation_weight;
-        let bounds: [[f32; 2]; NUM_ARM_JOINTS] =
-            std::array::from_fn(|i| arm_target_bounds(shared, NUM_LEG_JOINTS + i));
+        let bounds = arm_part(&arm_search_bounds(shared));
+        let clamped = |q: [f32; NUM_ARM_JOINTS]| -> [f32; NUM_ARM_JOINTS] {
+            std::array::from_fn(|i| q[i].clamp(bounds[i][0], bounds[i][1]))
+        };
         // How far the arm's boxes dip below the clearance, summed, m; and the EE's pose.
         let dip = |q: &[f32; NUM_ARM_JOINTS]| {
             let mut dip = 0.0;
@@ -819,16 +826,10 @@ impl Env {
             let q = chain.solve_pose(base, start, &bounds, target, weight, ARM_GOAL_ITERATIONS);
             (q, cost(&q))
         };
-        let joints: [f32; NUM_ARM_JOINTS] = std::array::from_fn(|i| {
-            self.world.q()[NUM_LEG_JOINTS + i].clamp(bounds[i][0], bounds[i][1])
-        });
+        let joints = clamped(arm_part(self.world.q()));
         // A pose's cost plus the way the arm has to turn to it, and the way's dip.
         let score = |(q, c): ([f32; NUM_ARM_JOINTS], f32)| {
-            let travel = q
-                .iter()
-                .zip(&joints)
-                .map(|(g, j)| (g - j).abs())
-                .fold(0.0, f32::max);
+            let travel = largest_turn(&q, &joints);
             let way = ARM_GOAL_CLEARANCE_WEIGHT * path_dip(&joints, &q);
             (q, c + ARM_GOAL_TRAVEL_WEIGHT * travel + way)
         };
@@ -844,19 +845,11 @@ impl Env {
         let (goal, goal_cost) = coordinate_descent(best, &bounds, cost);
         self.arm_goal = goal;
         // Through the default pose when the straight way dips and that way dips less.
-        let stow: [f32; NUM_ARM_JOINTS] = std::array::from_fn(|i| {
-            let j = NUM_LEG_JOINTS + i;
-            cfg.world.robot.default_q[j].clamp(bounds[i][0], bounds[i][1])
-        });
+        let stow = clamped(arm_part(&cfg.world.robot.default_q));
         let direct = path_dip(&joints, &goal);
         let via_stow = direct > 0.0 && path_dip(&joints, &stow) + path_dip(&stow, &goal) < direct;
         self.arm_waypoint = if via_stow { stow } else { goal };
-        let apart = self
-            .arm_waypoint
-            .iter()
-            .zip(&joints)
-            .map(|(g, q)| (g - q).abs())
-            .fold(0.0, f32::max);
+        let apart = largest_turn(&self.arm_waypoint, &joints);
         self.arm_goal_active =
             via_stow || (apart > ARM_GOAL_NEAR && cost(&joints) > goal_cost + ARM_GOAL_ENGAGE);
         self.arm_goal_stale = false;
@@ -937,7 +930,7 @@ impl Env {
         self.previous_action = [0.0; NUM_JOINTS];
         self.pd_target = cfg.world.robot.default_q;
         self.step = 0;
-        self.arm_goal = std::array::from_fn(|i| state.q[NUM_LEG_JOINTS + i]);
+        self.arm_goal = arm_part(&state.q);
         self.arm_waypoint = self.arm_goal;
         self.arm_goal_active = false;
         self.arm_goal_stale = true;
