@@ -17,7 +17,7 @@
 //! Each OVERRIDE is a TOML line that replaces a key of the policy's task, e.g.
 //! `'arm_twist_position_first = true'` or `'arm_target_margin = 0.0'`: what that
 //! change alone does to the same policy and the same episodes. `--standing` (first)
-//! runs the last case only, for the task's servo alone.
+//! runs the last case only, for the task's servo alone; `--policy` the first only.
 //!
 //! Meant for policies trained with `task.arm_servo_gain > 0` (docs/TASK.md);
 //! for others the last two rows are a policy without its arm and a robot that
@@ -62,10 +62,15 @@ fn with_overrides(task: &TaskConfig, overrides: &[String]) -> Result<TaskConfig,
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let standing = args.first().is_some_and(|a| a == "--standing");
-    let Some((path, overrides)) = args[standing as usize..].split_first() else {
-        panic!("usage: servo_probe [--standing] POLICY_FILE [OVERRIDE...]");
+    let only = args
+        .first()
+        .filter(|a| *a == "--standing" || *a == "--policy")
+        .cloned();
+    let Some((path, overrides)) = args[only.is_some() as usize..].split_first() else {
+        panic!("usage: servo_probe [--standing | --policy] POLICY_FILE [OVERRIDE...]");
     };
+    let standing = only.as_deref() == Some("--standing");
+    let policy_only = only.as_deref() == Some("--policy");
     let (mut policy, mut task) =
         load_lunar_policy(Path::new(path), ENVS).unwrap_or_else(|e| panic!("{e}"));
     task.command.use_paper_protocol();
@@ -77,19 +82,23 @@ fn main() {
             "policy",
             episodes(task.clone(), |obs| policy.act(obs).to_vec()),
         ));
-        let legs_only = episodes(task.clone(), |obs| {
-            let mut a = policy.act(obs).to_vec();
-            for env in a.chunks_mut(ACTION_DIM) {
-                env[NUM_LEG_JOINTS..].fill(0.0);
-            }
-            a
-        });
-        cases.push(("policy, arm actions 0", legs_only));
+        if !policy_only {
+            let legs_only = episodes(task.clone(), |obs| {
+                let mut a = policy.act(obs).to_vec();
+                for env in a.chunks_mut(ACTION_DIM) {
+                    env[NUM_LEG_JOINTS..].fill(0.0);
+                }
+                a
+            });
+            cases.push(("policy, arm actions 0", legs_only));
+        }
     }
-    cases.push((
-        "all actions 0",
-        episodes(task.clone(), |_| vec![0.0; ENVS * ACTION_DIM]),
-    ));
+    if !policy_only {
+        cases.push((
+            "all actions 0",
+            episodes(task.clone(), |_| vec![0.0; ENVS * ACTION_DIM]),
+        ));
+    }
     println!("{ENVS} episodes (seed {SEED}), final error: position cm / orientation deg (bin means); ended early");
     let names: Vec<&str> = cases.iter().map(|(name, _)| *name).collect();
     println!("target distance (m) | n | {}", names.join(" | "));

@@ -402,3 +402,40 @@ def test_set_reward_sigmas_rewrites_only_the_kernel_widths_and_a_resume_uses_the
     )
     assert bad.returncode != 0 and "env.curriculum" in bad.stderr
     assert not (tmp_path / "x.safetensors").exists()
+
+
+def test_set_task_config_sets_top_level_keys_that_the_loader_then_uses(smoke_run, tmp_path):
+    script = Path(__file__).resolve().parents[2] / "scripts" / "set_task_config.py"
+    src = smoke_run["policy"]
+    before, meta_before = read_safetensors(src)
+    edited = tmp_path / "edited.safetensors"
+    run = [sys.executable, str(script), str(src), str(edited)]
+    # One key replaced (the smoke task's is 10 s, SPEC §6), one added at the top level.
+    assert "episode_length = 10.0" in meta_before["task_config"].split("\n")
+    assignments = ["episode_length = 2.5", "arm_goal_speed_share = 0.3"]
+    r = subprocess.run([*run, *assignments], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    after, meta_after = read_safetensors(edited)
+    for name in before:
+        np.testing.assert_array_equal(after[name], before[name])
+    assert {k: v for k, v in meta_after.items() if k != "task_config"} == {
+        k: v for k, v in meta_before.items() if k != "task_config"
+    }
+    task = meta_after["task_config"].split("\n")
+    assert "episode_length = 2.5" in task and "episode_length = 10.0" not in task
+    first_table = min(i for i, line in enumerate(task) if line.startswith("["))
+    assert task.index("arm_goal_speed_share = 0.3") < first_table
+    # The loader runs the copy under its task: episodes of 2.5 s.
+    report = lunar_cat.evaluate(edited, num_envs=2, seed=0)
+    assert report["episode_length_s"] == pytest.approx(2.5)
+    assert report["summary"]["mean_episode_length_s"] <= 2.5 + 1e-6
+    # A value the task refuses is an error when the copy is loaded, naming the key.
+    bad = tmp_path / "bad.safetensors"
+    subprocess.run([*run[:3], str(bad), "arm_goal_speed_share = 0.9"], check=True)
+    with pytest.raises(ValueError, match="arm_goal_speed_share"):
+        lunar_cat.evaluate(bad, num_envs=2)
+    # A table or a broken line is refused, and nothing is written.
+    for assignment in ["reward = { pose_weight = 1.0 }", "episode_length = "]:
+        out = tmp_path / "x.safetensors"
+        r = subprocess.run([*run[:3], str(out), assignment], capture_output=True, text=True)
+        assert r.returncode != 0 and not out.exists(), assignment

@@ -1433,37 +1433,71 @@ fn a_residual_scale_of_zero_leaves_the_arm_to_the_servo() {
         .contains("arm_residual_scale must be in 0..=1"));
 }
 
+/// [`twist_task`] with the arm left to the position-first servo (gain 4/s), the policy's
+/// arm actions not added.
+fn servo_alone_task() -> TaskConfig {
+    TaskConfig {
+        arm_servo_gain: 4.0,
+        arm_twist_position_first: true,
+        arm_residual_scale: 0.0,
+        ..twist_task()
+    }
+}
+
+/// The arm's PD targets (rad) at the start and after each of `steps` policy steps of a
+/// standing robot whose target is `shift` (base frame, m) from its EE, with the EE's
+/// orientation; and the base's distance from that target, m.
+fn arm_targets_towards(cfg: TaskConfig, shift: Vector, steps: usize) -> (Vec<[f32; 6]>, f32) {
+    let mut p = pool(cfg, 1);
+    let arm = |p: &EnvPool| -> [f32; 6] {
+        std::array::from_fn(|i| p.envs()[0].world().targets()[12 + i])
+    };
+    let ee = p.envs()[0].world().ee_pose();
+    let base = p.envs()[0].world().base_pose();
+    let target = ee.translation + base.rotation * shift;
+    p.envs_mut()[0].set_target(Pose::from_parts(target, ee.rotation));
+    let d_base = (target.x - base.translation.x).hypot(target.y - base.translation.y);
+    let mut targets = vec![arm(&p)];
+    for _ in 0..steps {
+        p.step(&zero_actions(1)).expect("steps");
+        targets.push(arm(&p));
+    }
+    (targets, d_base)
+}
+
+/// How far the arm's PD targets move in 20 steps towards a target `shift` (base frame)
+/// from the EE, summed over the joints, rad; and the base's distance from that target, m.
+fn arm_travel(cfg: TaskConfig, shift: Vector) -> (f32, f32) {
+    let (targets, d_base) = arm_targets_towards(cfg, shift, 20);
+    let (start, now) = (targets[0], targets[targets.len() - 1]);
+    let travel = start.iter().zip(&now).map(|(a, b)| (a - b).abs()).sum();
+    (travel, d_base)
+}
+
 #[test]
 fn a_waiting_servo_holds_the_arm_while_the_base_is_far_from_the_target() {
-    let mut cfg = twist_task();
-    cfg.arm_servo_gain = 4.0;
-    cfg.arm_twist_position_first = true;
-    cfg.arm_residual_scale = 0.0;
-    // How far the arm's PD targets move in 20 steps towards a target `shift` (base frame)
-    // from the EE, and the base's distance from that target, m.
-    let arm_travel = |cfg: TaskConfig, shift: Vector| {
-        let mut p = pool(cfg, 1);
-        let start = p.envs()[0].world().targets()[12..].to_vec();
-        let ee = p.envs()[0].world().ee_pose();
-        let base = p.envs()[0].world().base_pose();
-        let target = ee.translation + base.rotation * shift;
-        p.envs_mut()[0].set_target(Pose::from_parts(target, ee.rotation));
-        let d_base = (target.x - base.translation.x).hypot(target.y - base.translation.y);
-        for _ in 0..20 {
-            p.step(&zero_actions(1)).expect("steps");
-        }
-        let now = p.envs()[0].world().targets()[12..].to_vec();
-        let travel = start
-            .iter()
-            .zip(&now)
-            .map(|(a, b)| (a - b).abs())
-            .sum::<f32>();
-        (travel, d_base)
-    };
+    let mut cfg = servo_alone_task();
     let far = Vector::new(1.5, 0.0, 0.0);
     let near = Vector::new(-0.1, 0.05, -0.05);
     let (far_moves, far_d) = arm_travel(cfg.clone(), far);
     let (near_moves, near_d) = arm_travel(cfg.clone(), near);
+    // The goal servo (arm_servo_goal_steps) waits as well.
+    let goal = TaskConfig {
+        arm_servo_goal_steps: 5,
+        ..cfg.clone()
+    };
+    let (far_goal_moves, _) = arm_travel(goal.clone(), far);
+    let (far_goal_waits, _) = arm_travel(
+        TaskConfig {
+            arm_servo_waits: true,
+            ..goal
+        },
+        far,
+    );
+    assert!(
+        far_goal_moves > 0.1 && far_goal_waits < 2e-3 * far_goal_moves,
+        "the goal servo: {far_goal_waits} rad waiting, {far_goal_moves} rad not"
+    );
     cfg.arm_servo_waits = true;
     let (far_waits, _) = arm_travel(cfg.clone(), far);
     let (near_waits, _) = arm_travel(cfg.clone(), near);
@@ -1684,10 +1718,7 @@ fn standing_servo(cfg: TaskConfig, arms: &[[f32; 6]], steps: usize) -> Vec<(f32,
 
 #[test]
 fn the_goal_servo_takes_poses_the_ee_servo_stops_short_of() {
-    let mut cfg = twist_task();
-    cfg.arm_servo_gain = 4.0;
-    cfg.arm_twist_position_first = true;
-    cfg.arm_residual_scale = 0.0;
+    let mut cfg = servo_alone_task();
     // Poses the arm can take from where it stands: random joints within the servo's clamp
     // whose collision boxes stay 5 cm above the ground.
     let p = pool(cfg.clone(), 1);
@@ -1737,4 +1768,45 @@ fn the_goal_servo_takes_poses_the_ee_servo_stops_short_of() {
         .validate()
         .unwrap_err()
         .contains("arm_servo_goal_steps needs arm_servo_gain > 0"));
+}
+
+#[test]
+fn the_goal_servo_turns_the_joints_at_most_at_its_speed_share() {
+    let mut cfg = servo_alone_task();
+    cfg.arm_servo_goal_steps = 5;
+    // A target ahead and below, which the arm turns a long way to.
+    let shift = Vector::new(0.3, 0.2, -0.25);
+    // The largest step of any arm joint's PD target over 40 policy steps, rad.
+    let largest_step = |cfg: TaskConfig| {
+        let (targets, _) = arm_targets_towards(cfg, shift, 40);
+        targets
+            .windows(2)
+            .flat_map(|w| (0..6).map(move |i| (w[1][i] - w[0][i]).abs()))
+            .fold(0.0f32, f32::max)
+    };
+    // By hand: the cap is share × the joint's speed limit (π rad/s for every arm joint of
+    // the WX250s), over one policy step of decimation × dt.
+    let step_cap = |share: f32| share * std::f32::consts::PI * cfg.policy_dt();
+    assert_eq!(
+        cfg.arm_goal_speed_share, 0.5,
+        "the EE servo's share by default"
+    );
+    for share in [0.5, 0.2] {
+        let step = largest_step(TaskConfig {
+            arm_goal_speed_share: share,
+            ..cfg.clone()
+        });
+        assert!(
+            step <= step_cap(share) * 1.0001 && step > 0.9 * step_cap(share),
+            "share {share}: a step of {step} rad against a cap of {} rad",
+            step_cap(share)
+        );
+    }
+    for bad in [0.0, 0.6, f32::NAN] {
+        cfg.arm_goal_speed_share = bad;
+        assert!(cfg
+            .validate()
+            .unwrap_err()
+            .contains("arm_goal_speed_share must be in (0, 0.5]"));
+    }
 }

@@ -294,8 +294,8 @@ pub struct TaskConfig {
     /// [`ARM_GOAL_NEAR`] from it. It does so at `arm_servo_gain` × the joint's error, rad/s,
     /// every joint slowed alike when one would pass its cap (the EE servo's), and through
     /// the default pose when the straight way dips and that way dips less. Otherwise it
-    /// follows the EE's error, as without a goal. `arm_servo_waits` scales the EE servo
-    /// only, not the goal's joint speeds.
+    /// follows the EE's error, as without a goal. `arm_servo_waits` scales the goal's joint
+    /// speeds as it scales the EE servo's velocity, and `arm_goal_speed_share` caps them.
     ///
     /// Why: the velocity servo follows the local error and stops in a local minimum. From
     /// where `arm-servo-pf-bs`'s bases stop, it ends 9.0 cm off, where the arm has a pose
@@ -308,6 +308,12 @@ pub struct TaskConfig {
     /// Metres of position error that one radian of orientation error costs in the goal's
     /// search (`arm_servo_goal_steps`), m/rad.
     pub arm_goal_orientation_weight: f32,
+    /// Share of each arm joint's speed limit that the goal's joint speeds may use
+    /// (`arm_servo_goal_steps`); [`ARM_TWIST_SPEED_SHARE`], the EE servo's, by default.
+    /// Why lower: the goal servo turns the joints at the cap where the EE servo's
+    /// 0.25 m/s rarely reaches it, and with it the joint-speed constraint was broken
+    /// seven times as often (TRAINING_LOG §27).
+    pub arm_goal_speed_share: f32,
     /// Target sampling.
     pub command: CommandConfig,
     /// Reward terms.
@@ -351,6 +357,7 @@ impl Default for TaskConfig {
             arm_residual_scale: 1.0,
             arm_servo_goal_steps: 0,
             arm_goal_orientation_weight: 0.05,
+            arm_goal_speed_share: ARM_TWIST_SPEED_SHARE,
             command: CommandConfig::default(),
             reward: RewardConfig::default(),
             constraints: ConstraintConfig::default(),
@@ -431,6 +438,12 @@ impl TaskConfig {
         }
         if !(0.0..=10.0).contains(&self.arm_goal_orientation_weight) {
             return Err("arm_goal_orientation_weight must be in 0..=10 m/rad".into());
+        }
+        let share = self.arm_goal_speed_share;
+        if !(share > 0.0 && share <= ARM_TWIST_SPEED_SHARE) {
+            return Err(format!(
+                "arm_goal_speed_share must be in (0, {ARM_TWIST_SPEED_SHARE}]"
+            ));
         }
         if !(0.0..=0.5).contains(&self.arm_target_margin) {
             return Err("arm_target_margin must be in 0..=0.5 rad".into());
@@ -1022,16 +1035,16 @@ impl Env {
         let mut w = rotation * (share * ang * Vector::new(a[3], a[4], a[5]));
         let mut within_slack = false;
         let goal_servo = cfg.arm_servo_goal_steps > 0 && self.arm_goal_active;
+        // The servo's own share, 1 − g(d_base) while it waits for the base.
+        let reach = if cfg.arm_servo_waits {
+            let r = &cfg.reward;
+            1.0 - base_gate(self.base_distance(shared), r.base_radius, r.gate_steepness)
+        } else {
+            1.0
+        };
         if cfg.arm_servo_gain > 0.0 && !goal_servo {
             let (position, turn) = self.ee_error();
             within_slack = position.length() < cfg.arm_twist_position_slack;
-            // The servo's own share, 1 − g(d_base) while it waits for the base.
-            let reach = if cfg.arm_servo_waits {
-                let r = &cfg.reward;
-                1.0 - base_gate(self.base_distance(shared), r.base_radius, r.gate_steepness)
-            } else {
-                1.0
-            };
             v += reach * (cfg.arm_servo_gain * position).clamp_length_max(lin);
             w += reach * (cfg.arm_servo_gain * turn).clamp_length_max(ang);
         }
@@ -1091,10 +1104,12 @@ impl Env {
             for (i, g) in goal.iter_mut().enumerate() {
                 *g = cfg.arm_servo_gain * (self.arm_waypoint[i] - q[NUM_LEG_JOINTS + i]);
             }
+            let goal_cap =
+                |i: usize| cfg.arm_goal_speed_share * shared.limits.velocity[NUM_LEG_JOINTS + i];
             let over = (0..NUM_ARM_JOINTS)
-                .map(|i| goal[i].abs() / cap(i))
+                .map(|i| goal[i].abs() / goal_cap(i))
                 .fold(1.0, f32::max);
-            goal.iter_mut().for_each(|g| *g /= over);
+            goal.iter_mut().for_each(|g| *g *= reach / over);
         }
         std::array::from_fn(|i| (speeds[i] + goal[i]).clamp(-cap(i), cap(i)))
     }
