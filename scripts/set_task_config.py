@@ -14,11 +14,10 @@ tensors and every other metadata entry are copied unchanged; written atomically.
 third-party packages, so that it runs before any install.
 """
 
-import json
-import os
-import struct
 import sys
 import tomllib
+
+from strip_checkpoint import read_safetensors, write_safetensors
 
 
 def set_task_keys(task_config: str, assignments: list[str]) -> str:
@@ -46,21 +45,12 @@ def set_task_keys(task_config: str, assignments: list[str]) -> str:
 
 
 def set_task_config(src: str, dst: str, assignments: list[str]) -> None:
-    with open(src, "rb") as f:
-        data = f.read()
-    (n,) = struct.unpack("<Q", data[:8])
-    header = json.loads(data[8 : 8 + n])
+    header, body = read_safetensors(src)
     metadata = header.get("__metadata__", {})
     if "task_config" not in metadata:
         raise SystemExit(f"{src}: no task_config in its metadata (not a lunar_cat policy file?)")
     metadata["task_config"] = set_task_keys(metadata["task_config"], assignments)
-    encoded = json.dumps(header, separators=(",", ":")).encode()
-    # The tensors' data stays 8-byte aligned, as the format's writers keep it.
-    encoded += b" " * (-len(encoded) % 8)
-    tmp = dst + ".tmp"
-    with open(tmp, "wb") as f:
-        f.write(struct.pack("<Q", len(encoded)) + encoded + data[8 + n :])
-    os.replace(tmp, dst)
+    write_safetensors(dst, header, [body])
 
 
 if __name__ == "__main__":
