@@ -1528,6 +1528,32 @@ fn a_waiting_servo_holds_the_arm_while_the_base_is_far_from_the_target() {
         near_waits > 0.5 * share(near_d) * near_moves && near_waits <= near_moves * 1.001,
         "near, the arm reaches: {near_waits} rad against {near_moves}"
     );
+    // A gate of its own 2 m wide: 0.8 m ahead of the EE, the arm reaches as if it did
+    // not wait, where the pose term's (0.6 m by default) holds it.
+    let mid = Vector::new(0.8, 0.0, 0.0);
+    let wide = TaskConfig {
+        arm_wait_radius: 2.0,
+        ..cfg.clone()
+    };
+    let (mid_wide, mid_d) = arm_travel(wide, mid);
+    let (mid_waits, _) = arm_travel(cfg.clone(), mid);
+    let (mid_moves, _) = arm_travel(
+        TaskConfig {
+            arm_servo_waits: false,
+            ..cfg.clone()
+        },
+        mid,
+    );
+    let wide_share = 1.0 - 1.0 / (1.0 + (-r.gate_steepness * (mid_d - 2.0)).exp());
+    assert!(
+        mid_d < 1.5 && wide_share > 0.999 && share(mid_d) < 0.01,
+        "{mid_d} m: shares {wide_share} and {}",
+        share(mid_d)
+    );
+    assert!(
+        (mid_wide - mid_moves).abs() < 1e-3 * mid_moves && mid_waits < 0.02 * mid_moves,
+        "0.8 m off: {mid_wide} rad with a 2 m gate, {mid_waits} with 0.15 m, {mid_moves} without"
+    );
     cfg.arm_servo_gain = 0.0;
     cfg.arm_residual_scale = 1.0;
     cfg.arm_twist_position_first = false;
@@ -1535,6 +1561,14 @@ fn a_waiting_servo_holds_the_arm_while_the_base_is_far_from_the_target() {
         .validate()
         .unwrap_err()
         .contains("arm_servo_waits needs arm_servo_gain > 0"));
+    let unwaiting = TaskConfig {
+        arm_wait_radius: 0.5,
+        ..servo_alone_task()
+    };
+    assert!(unwaiting
+        .validate()
+        .unwrap_err()
+        .contains("above 0 needs arm_servo_waits"));
 }
 
 /// Proportional EE control through `arm_twist_scale`, the legs standing: env e's target is

@@ -268,6 +268,12 @@ pub struct TaskConfig {
     /// were the arm touching the terrain with the base already rolled 56–60° (`contact_probe`,
     /// TRAINING_LOG §23); an arm that reaches while the base walks moves its centre of mass.
     pub arm_servo_waits: bool,
+    /// With `arm_servo_waits`, the radius of the waiting servo's gate, m, in place of the
+    /// pose term's `reward.base_radius`: 0, the default, takes the pose term's. Why: at the
+    /// pose term's 0.15 m, the waiting goal servo of `arm-servo-pf-goal-avg` ended 7 cm
+    /// farther off, 9 cm on the far targets (TRAINING_LOG §28); a wider gate holds the arm
+    /// only while the base is farther away.
+    pub arm_wait_radius: f32,
     /// With the servo (`arm_servo_gain`), the share of the policy's arm actions that is
     /// added to the servo's velocity: 1, the default, all of it; 0 leaves the arm to the
     /// servo alone and the policy only the base. Why: on `arm-servo-pf` at 1600 the learned
@@ -354,6 +360,7 @@ impl Default for TaskConfig {
             arm_twist_orientation_weight: 0.0,
             arm_twist_position_slack: 0.0,
             arm_servo_waits: false,
+            arm_wait_radius: 0.0,
             arm_residual_scale: 1.0,
             arm_servo_goal_steps: 0,
             arm_goal_orientation_weight: 0.05,
@@ -419,6 +426,12 @@ impl TaskConfig {
         }
         if self.arm_servo_waits && self.arm_servo_gain <= 0.0 {
             return Err("arm_servo_waits needs arm_servo_gain > 0".into());
+        }
+        let radius = self.arm_wait_radius;
+        if !((0.0..=2.0).contains(&radius) && (radius == 0.0 || self.arm_servo_waits)) {
+            return Err(
+                "arm_wait_radius must be in 0..=2 m, and above 0 needs arm_servo_waits".into(),
+            );
         }
         let k = self.arm_twist_orientation_weight;
         if !((0.0..=10.0).contains(&k) && (k == 0.0 || self.arm_twist_position_first)) {
@@ -1038,7 +1051,12 @@ impl Env {
         // The servo's own share, 1 − g(d_base) while it waits for the base.
         let reach = if cfg.arm_servo_waits {
             let r = &cfg.reward;
-            1.0 - base_gate(self.base_distance(shared), r.base_radius, r.gate_steepness)
+            let radius = if cfg.arm_wait_radius > 0.0 {
+                cfg.arm_wait_radius
+            } else {
+                r.base_radius
+            };
+            1.0 - base_gate(self.base_distance(shared), radius, r.gate_steepness)
         } else {
             1.0
         };
