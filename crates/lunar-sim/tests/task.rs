@@ -1503,7 +1503,9 @@ fn a_waiting_servo_holds_the_arm_while_the_base_is_far_from_the_target() {
     let (near_waits, _) = arm_travel(cfg.clone(), near);
     // The gate by hand: g = 1 / (1 + exp(-k (d - r))), the servo's share 1 - g.
     let r = &cfg.reward;
-    let share = |d: f32| 1.0 - 1.0 / (1.0 + (-r.gate_steepness * (d - r.base_radius)).exp());
+    let share_within =
+        |d: f32, radius: f32| 1.0 - 1.0 / (1.0 + (-r.gate_steepness * (d - radius)).exp());
+    let share = |d: f32| share_within(d, r.base_radius);
     assert!(
         far_d > 1.5 && share(far_d) < 1e-3,
         "{far_d} m: share {}",
@@ -1544,7 +1546,7 @@ fn a_waiting_servo_holds_the_arm_while_the_base_is_far_from_the_target() {
         },
         mid,
     );
-    let wide_share = 1.0 - 1.0 / (1.0 + (-r.gate_steepness * (mid_d - 2.0)).exp());
+    let wide_share = share_within(mid_d, 2.0);
     assert!(
         mid_d < 1.5 && wide_share > 0.999 && share(mid_d) < 0.01,
         "{mid_d} m: shares {wide_share} and {}",
@@ -1552,7 +1554,7 @@ fn a_waiting_servo_holds_the_arm_while_the_base_is_far_from_the_target() {
     );
     assert!(
         (mid_wide - mid_moves).abs() < 1e-3 * mid_moves && mid_waits < 0.02 * mid_moves,
-        "0.8 m off: {mid_wide} rad with a 2 m gate, {mid_waits} with 0.15 m, {mid_moves} without"
+        "0.8 m off: {mid_wide} rad with a 2 m gate, {mid_waits} with the pose term's, {mid_moves} without"
     );
     cfg.arm_servo_gain = 0.0;
     cfg.arm_residual_scale = 1.0;

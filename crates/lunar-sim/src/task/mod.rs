@@ -316,9 +316,9 @@ pub struct TaskConfig {
     pub arm_goal_orientation_weight: f32,
     /// Share of each arm joint's speed limit that the goal's joint speeds may use
     /// (`arm_servo_goal_steps`); [`ARM_TWIST_SPEED_SHARE`], the EE servo's, by default.
-    /// Why lower: the goal servo turns the joints at the cap where the EE servo's
-    /// 0.25 m/s rarely reaches it, and with it the joint-speed constraint was broken
-    /// seven times as often (TRAINING_LOG §27).
+    /// Why lower: with the EE servo's share, `arm-servo-pf-goal` at 7400 broke the
+    /// joint-speed constraint seven times as often as `arm-servo-pf-bs` with the EE servo
+    /// (0.074 % of the time against 0.010 %, TRAINING_LOG §27).
     pub arm_goal_speed_share: f32,
     /// Target sampling.
     pub command: CommandConfig,
