@@ -10,7 +10,15 @@
 //! - the base's height above the terrain under it and its horizontal speed;
 //! - the horizontal distance from the base to the target;
 //! - for a calf, its knee's height above the terrain and the calf joint's angle;
-//! - the seconds into the episode.
+//! - the seconds into the episode;
+//! - the arm's fastest joint, rad/s, the EE's horizontal reach from the base, m, and
+//!   its sideways offset in the base frame, m, left positive.
+//!
+//! A second table goes back from each contact made with the base tilted past the
+//! constraint to the roll's onset, the last step with the base within
+//! [`ONSET_TILT`] of level, and prints the same state there, with the seconds from
+//! the onset to the contact: whether the arm was swinging as the base began to roll
+//! (TRAINING_LOG.md, section 29), and how many of those contacts came rolled right.
 //!
 //! `cargo run --release --example contact_probe -- POLICY_FILE`
 
@@ -18,6 +26,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use lunar_cat::policy_file::load_lunar_policy;
+use lunar_sim::config::NUM_LEG_JOINTS;
 use lunar_sim::env::EnvPool;
 use lunar_sim::task::{roll_pitch, Env};
 
@@ -25,6 +34,8 @@ const ENVS: usize = 256;
 const SEED: u64 = 0;
 /// The base-tilt constraint's limit, rad (SPEC §5).
 const TILT_LIMIT: f32 = 0.3;
+/// Roll and pitch, rad, within which the base counts as level for the onset table.
+const ONSET_TILT: f32 = 0.15;
 
 /// The state of one env before a step.
 #[derive(Clone, Copy, Default)]
@@ -38,6 +49,14 @@ struct Snapshot {
     seconds: f32,
     /// Knee height above the terrain (m) and calf angle (rad), per leg FL, FR, RL, RR.
     knees: [[f32; 2]; 4],
+    /// The largest of the arm joints' speeds, rad/s.
+    arm_speed: f32,
+    /// The EE's horizontal distance from the base, m.
+    ee_reach: f32,
+    /// The EE's sideways offset in the base frame, m, left positive.
+    ee_left: f32,
+    /// Whether the base's roll and pitch are both within [`ONSET_TILT`].
+    level: bool,
 }
 
 impl Snapshot {
@@ -57,7 +76,14 @@ impl Snapshot {
                 world.q()[3 * leg + 2],
             ]
         });
+        let ee = world.ee_pose().translation;
         Self {
+            arm_speed: world.qd()[NUM_LEG_JOINTS..]
+                .iter()
+                .fold(0.0, |m, v| m.max(v.abs())),
+            ee_reach: (ee.x - pose.translation.x).hypot(ee.y - pose.translation.y),
+            ee_left: (pose.rotation.inverse() * (ee - pose.translation)).y,
+            level: roll.abs() <= ONSET_TILT && pitch.abs() <= ONSET_TILT,
             pitch_deg: pitch.to_degrees(),
             roll_deg: roll.to_degrees(),
             tilted: (roll.abs() > TILT_LIMIT || pitch.abs() > TILT_LIMIT) as u8 as f32,
@@ -88,6 +114,9 @@ impl Mean {
         t.speed += s.speed;
         t.target_distance += s.target_distance;
         t.seconds += s.seconds;
+        t.arm_speed += s.arm_speed;
+        t.ee_reach += s.ee_reach;
+        t.ee_left += s.ee_left;
         for (a, b) in t.knees.iter_mut().zip(&s.knees) {
             a[0] += b[0];
             a[1] += b[1];
@@ -103,7 +132,7 @@ impl Mean {
             None => (t.knees[2][k] + t.knees[3][k]) / (2.0 * n),
         };
         format!(
-            "{label} | {} | {:.1} | {:.1} | {:.0} % | {:.3} | {:.3} | {:.2} | {:.3} | {:.2} | {:.1}",
+            "{label} | {} | {:.1} | {:.1} | {:.0} % | {:.3} | {:.3} | {:.2} | {:.3} | {:.2} | {:.1} | {:.2} | {:.2} | {:.2}",
             self.n,
             t.pitch_deg / n,
             t.roll_deg / n,
@@ -114,6 +143,9 @@ impl Mean {
             knee(0),
             knee(1),
             t.seconds / n,
+            t.arm_speed / n,
+            t.ee_reach / n,
+            t.ee_left / n,
         )
     }
 }
@@ -144,17 +176,21 @@ fn main() {
             .expect("the Go2 has four calves")
     });
     let mut done = vec![false; ENVS];
-    let mut before = vec![Snapshot::default(); ENVS];
+    let mut history: Vec<Vec<Snapshot>> = vec![Vec::new(); ENVS];
     let mut every_step = Mean::default();
     let mut by_link: BTreeMap<String, Mean> = BTreeMap::new();
+    let mut onset_by_link: BTreeMap<String, Mean> = BTreeMap::new();
+    // Contacts made tilted past the constraint, and those of them rolled right (roll > 0).
+    let (mut tilted_contacts, mut rolled_right) = (0usize, 0usize);
     for step in 0..max_steps {
         if done.iter().all(|d| *d) {
             break;
         }
         for (i, env) in pool.envs().iter().enumerate() {
             if !done[i] {
-                before[i] = Snapshot::of(env, step as f32 * dt, &calves);
-                every_step.add(&before[i]);
+                let now = Snapshot::of(env, step as f32 * dt, &calves);
+                every_step.add(&now);
+                history[i].push(now);
             }
         }
         let actions = policy.act(pool.observations()).to_vec();
@@ -163,10 +199,22 @@ fn main() {
             if let (false, Some(info)) = (done[i], info) {
                 done[i] = true;
                 if let Some(link) = info.first_body_contact_link {
-                    by_link
-                        .entry(links[link].clone())
-                        .or_default()
-                        .add(&before[i]);
+                    let last = *history[i].last().expect("a step was taken");
+                    by_link.entry(links[link].clone()).or_default().add(&last);
+                    let onset = history[i].iter().rev().find(|s| s.level);
+                    if last.tilted > 0.0 {
+                        tilted_contacts += 1;
+                        rolled_right += (last.roll_deg > 0.0) as usize;
+                    }
+                    if let (true, Some(onset)) = (last.tilted > 0.0, onset) {
+                        // The onset's seconds become the time left to the contact.
+                        let mut at = *onset;
+                        at.seconds = last.seconds + dt - onset.seconds;
+                        onset_by_link
+                            .entry(links[link].clone())
+                            .or_default()
+                            .add(&at);
+                    }
                 }
             }
         }
@@ -174,12 +222,24 @@ fn main() {
     println!(
         "{ENVS} episodes (seed {SEED}): the state one policy step before the first body contact"
     );
-    println!("link | n | pitch deg | roll deg | tilt > 0.3 rad | base height m | speed m/s | to target m | knee height m | calf rad | s");
-    for (name, mean) in &by_link {
-        let leg = ["FL", "FR", "RL", "RR"]
+    let header = "link | n | pitch deg | roll deg | tilt > 0.3 rad | base height m | speed m/s | to target m | knee height m | calf rad | s | arm's fastest joint rad/s | EE reach m | EE left m";
+    let leg_of = |name: &str| {
+        ["FL", "FR", "RL", "RR"]
             .iter()
-            .position(|p| name.starts_with(p) && name.ends_with("calf"));
-        println!("{}", mean.row(name, leg));
+            .position(|p| name.starts_with(p) && name.ends_with("calf"))
+    };
+    println!("{header}");
+    for (name, mean) in &by_link {
+        println!("{}", mean.row(name, leg_of(name)));
     }
     println!("{}", every_step.row("every step (rear knees)", None));
+    println!();
+    println!(
+        "the contacts made tilted past {TILT_LIMIT} rad: the state at the roll's onset, the last step within {ONSET_TILT} rad of level (s: to the contact)"
+    );
+    println!("{rolled_right} of the {tilted_contacts} rolled right (roll > 0)");
+    println!("{header}");
+    for (name, mean) in &onset_by_link {
+        println!("{}", mean.row(name, leg_of(name)));
+    }
 }

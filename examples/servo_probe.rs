@@ -26,7 +26,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use lunar_cat::eval::distance_bins;
+use lunar_cat::eval::{distance_bins, error_cell};
 use lunar_cat::policy_file::load_lunar_policy;
 use lunar_cat::presets::merge;
 use lunar_sim::config::NUM_LEG_JOINTS;
@@ -104,19 +104,10 @@ fn main() {
     println!("target distance (m) | n | {}", names.join(" | "));
     let distances: Vec<f32> = cases[0].1.iter().map(|e| e.target_distance).collect();
     for (label, sel) in distance_bins(&distances, &BINS) {
-        let cell = |infos: &[EpisodeInfo]| {
-            let n = sel.len().max(1) as f32;
-            let mean = |f: &dyn Fn(&EpisodeInfo) -> f32| {
-                sel.iter().map(|&i| f(&infos[i])).sum::<f32>() / n
-            };
-            format!(
-                "{:.1} / {:.1}; {:.0} %",
-                100.0 * mean(&|e| e.final_position_error),
-                mean(&|e| e.final_orientation_error).to_degrees(),
-                100.0 * mean(&|e| e.terminated as u8 as f32)
-            )
-        };
-        let cells: Vec<String> = cases.iter().map(|(_, infos)| cell(infos)).collect();
+        let cells: Vec<String> = cases
+            .iter()
+            .map(|(_, infos)| error_cell(infos, &sel, 0))
+            .collect();
         println!("{label} | {} | {}", sel.len(), cells.join(" | "));
     }
     println!("\nepisodes ended early, by the first link to touch the terrain (none: another hard constraint)");

@@ -100,6 +100,21 @@ pub fn distance_bins(distances: &[f32], edges: &[f32]) -> Vec<(String, Vec<usize
     bins
 }
 
+/// A probe's table cell for the episodes `selected` of `infos`: their mean final position
+/// error (cm) / orientation error (deg); the share that ended early (%).
+pub fn error_cell(infos: &[EpisodeInfo], selected: &[usize], ended_decimals: usize) -> String {
+    let n = selected.len().max(1) as f32;
+    let mean =
+        |f: &dyn Fn(&EpisodeInfo) -> f32| selected.iter().map(|&i| f(&infos[i])).sum::<f32>() / n;
+    format!(
+        "{:.1} / {:.1}; {:.*} %",
+        100.0 * mean(&|e| e.final_position_error),
+        mean(&|e| e.final_orientation_error).to_degrees(),
+        ended_decimals,
+        100.0 * mean(&|e| e.terminated as u8 as f32)
+    )
+}
+
 /// One evaluated episode.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct EpisodeRecord {
@@ -535,6 +550,24 @@ mod tests {
         for ((label, sel), (want_label, want_sel)) in bins.iter().zip(want) {
             assert_eq!((label.as_str(), sel), (want_label, &want_sel));
         }
+    }
+
+    #[test]
+    fn error_cell_by_hand() {
+        let episode = |position: f32, orientation: f32, terminated: bool| EpisodeInfo {
+            final_position_error: position,
+            final_orientation_error: orientation,
+            terminated,
+            ..EpisodeInfo::default()
+        };
+        let infos = [
+            episode(0.02, 0.1, true),
+            episode(9.0, 3.0, false),
+            episode(0.04, 0.3, false),
+        ];
+        // Episodes 0 and 2: 3 cm, 0.2 rad = 11.46°, one of two ended.
+        assert_eq!(error_cell(&infos, &[0, 2], 1), "3.0 / 11.5; 50.0 %");
+        assert_eq!(error_cell(&infos, &[1], 0), "900.0 / 171.9; 0 %");
     }
 
     #[test]

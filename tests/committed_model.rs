@@ -1,13 +1,15 @@
-//! The committed lunar policy (`models/lunar-cpu/`) loads, and a 64-episode
-//! evaluation of it reproduces its committed 4096-episode report within
-//! statistical tolerance. The full evaluation stays out of CI.
+//! The committed lunar policies load, and a 64-episode evaluation of each reproduces
+//! its committed 4096-episode report within statistical tolerance: the first full run
+//! (`models/lunar-cpu/`) and the closest to the targets so far
+//! (`models/experiments/arm-servo-pf-goal-avg/`, TRAINING_LOG §28). The full
+//! evaluations stay out of CI.
 
 use std::path::{Path, PathBuf};
 
 use lunar_cat::eval::{run_eval, EvalOptions};
 
-fn model_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("models/lunar-cpu")
+fn model_dir(relative: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)
 }
 
 fn mean_sd(v: &[f64]) -> (f64, f64) {
@@ -19,9 +21,21 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 
 #[test]
 fn committed_model_reproduces_its_report() {
-    let dir = model_dir();
+    let dir = model_dir("models/lunar-cpu");
+    reproduces_its_report(&dir.join("policy.safetensors"), &dir.join("eval"));
+}
+
+#[test]
+fn closest_model_reproduces_its_report() {
+    let dir = model_dir("models/experiments/arm-servo-pf-goal-avg");
+    reproduces_its_report(&dir.join("policy.safetensors"), &dir.join("eval-4096"));
+}
+
+/// A 64-episode evaluation of `policy` matches the first 64 episodes of the full
+/// evaluation in `report_dir` (its `report.json`).
+fn reproduces_its_report(policy: &Path, report_dir: &Path) {
     let committed: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("eval/report.json")).expect("committed report.json"),
+        &std::fs::read_to_string(report_dir.join("report.json")).expect("committed report.json"),
     )
     .expect("report.json is JSON");
     let episodes = committed["episodes"].as_array().expect("episode records");
@@ -36,7 +50,7 @@ fn committed_model_reproduces_its_report() {
             .collect()
     };
     let opts = EvalOptions {
-        checkpoint: dir.join("policy.safetensors"),
+        checkpoint: policy.to_path_buf(),
         num_envs: 64,
         seed: committed["seed"].as_u64().expect("seed"),
         terrain: None,

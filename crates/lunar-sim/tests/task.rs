@@ -1573,6 +1573,83 @@ fn a_waiting_servo_holds_the_arm_while_the_base_is_far_from_the_target() {
         .contains("above 0 needs arm_servo_waits"));
 }
 
+/// How far each arm PD target moves, rad, in the first policy step towards a target 0.3 m
+/// ahead of the EE, with the standing robot's base first set moving at `push` (world
+/// frame, m/s).
+fn first_arm_step(cfg: TaskConfig, push: Vector) -> [f32; 6] {
+    let mut p = pool(cfg, 1);
+    let env = &mut p.envs_mut()[0];
+    let state = env.world().robot_state();
+    env.world_mut().reset(&lunar_sim::world::RobotState {
+        base_linvel: push,
+        ..state
+    });
+    let ee = env.world().ee_pose();
+    let base = env.world().base_pose();
+    let ahead = ee.translation + base.rotation * Vector::new(0.3, 0.0, 0.0);
+    env.set_target(Pose::from_parts(ahead, ee.rotation));
+    let before: [f32; 6] = std::array::from_fn(|i| p.envs()[0].world().targets()[12 + i]);
+    p.step(&zero_actions(1)).expect("steps");
+    std::array::from_fn(|i| p.envs()[0].world().targets()[12 + i] - before[i])
+}
+
+#[test]
+fn the_servo_holds_the_arm_while_the_base_moves_fast() {
+    let free = servo_alone_task();
+    let held = |hold: f32, cfg: &TaskConfig| TaskConfig {
+        arm_hold_speed: hold,
+        ..cfg.clone()
+    };
+    let push = Vector::new(0.6, 0.8, 0.0); // 1 m/s across the ground
+    let size = |d: [f32; 6]| d.iter().map(|x| x.abs()).sum::<f32>();
+    let moves = first_arm_step(free.clone(), push);
+    assert!(size(moves) > 1e-3, "unheld, the arm moves: {moves:?}");
+    // At 1 m/s, a hold at 0.1 m/s (nothing left past 0.2) stops the arm, and one at
+    // 0.7 m/s leaves it 2 - 1 / 0.7 of its step, joint by joint.
+    let stopped = first_arm_step(held(0.1, &free), push);
+    assert!(size(stopped) < 1e-6, "held at 0.1 m/s: {stopped:?}");
+    let share = 2.0 - 1.0 / 0.7;
+    let faded = first_arm_step(held(0.7, &free), push);
+    for i in 0..6 {
+        assert!(
+            (faded[i] - share * moves[i]).abs() <= 1e-4 * size(moves),
+            "joint {i}: {} against {share} x {}",
+            faded[i],
+            moves[i]
+        );
+    }
+    // Up to the hold speed the servo runs as if it did not hold.
+    let slow = Vector::new(0.05, 0.0, 0.0);
+    let (unheld, at_rest) = (
+        first_arm_step(free.clone(), slow),
+        first_arm_step(held(0.1, &free), slow),
+    );
+    assert_eq!(unheld, at_rest, "at 0.05 m/s under a 0.1 m/s hold");
+    // The goal servo holds as well: its joint speeds carry the same share.
+    let goal = TaskConfig {
+        arm_servo_goal_steps: 5,
+        ..free.clone()
+    };
+    let goal_moves = first_arm_step(goal.clone(), push);
+    let goal_held = first_arm_step(held(0.1, &goal), push);
+    assert!(
+        size(goal_moves) > 1e-3 && size(goal_held) < 1e-6,
+        "the goal servo: {goal_held:?} held, {goal_moves:?} not"
+    );
+    let unservoed = TaskConfig {
+        arm_hold_speed: 0.2,
+        ..twist_task()
+    };
+    assert!(unservoed
+        .validate()
+        .unwrap_err()
+        .contains("above 0 needs arm_servo_gain > 0"));
+    assert!(held(1.5, &free)
+        .validate()
+        .unwrap_err()
+        .contains("arm_hold_speed must be in 0..=1 m/s"));
+}
+
 /// Proportional EE control through `arm_twist_scale`, the legs standing: env e's target is
 /// its EE's start pose moved by `offsets[e]` (m, base frame) and turned by `turns[e]`
 /// (rotation vector, rad), and the EE's velocity command is `gain` (1/s, position then

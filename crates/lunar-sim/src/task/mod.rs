@@ -4,6 +4,7 @@
 
 pub mod command;
 pub mod constraint;
+pub mod mirror;
 pub mod reward;
 pub mod stance;
 
@@ -274,6 +275,14 @@ pub struct TaskConfig {
     /// farther off, 9 cm on the far targets (TRAINING_LOG §28); a wider gate holds the arm
     /// only while the base is farther away.
     pub arm_wait_radius: f32,
+    /// With the servo, the base's horizontal speed, m/s, above which the servo's velocity
+    /// (and the goal's joint speeds) fade: at full share up to it, linearly to nothing at
+    /// twice it. 0, the default, never holds. It multiplies the waiting gate's share when
+    /// both are on. Why: of `arm-servo-pf-goal`'s endings at 7400, the arm's contacts came
+    /// with the base rolled 50–71° at 0.33–0.43 m/s (`contact_probe`, TRAINING_LOG §28),
+    /// and the waiting gate that held the arm until the base stood near the target cost the
+    /// far targets; this one holds it only while the base moves fast.
+    pub arm_hold_speed: f32,
     /// With the servo (`arm_servo_gain`), the share of the policy's arm actions that is
     /// added to the servo's velocity: 1, the default, all of it; 0 leaves the arm to the
     /// servo alone and the policy only the base. Why: on `arm-servo-pf` at 1600 the learned
@@ -361,6 +370,7 @@ impl Default for TaskConfig {
             arm_twist_position_slack: 0.0,
             arm_servo_waits: false,
             arm_wait_radius: 0.0,
+            arm_hold_speed: 0.0,
             arm_residual_scale: 1.0,
             arm_servo_goal_steps: 0,
             arm_goal_orientation_weight: 0.05,
@@ -431,6 +441,12 @@ impl TaskConfig {
         if !((0.0..=2.0).contains(&radius) && (radius == 0.0 || self.arm_servo_waits)) {
             return Err(
                 "arm_wait_radius must be in 0..=2 m, and above 0 needs arm_servo_waits".into(),
+            );
+        }
+        let hold = self.arm_hold_speed;
+        if !((0.0..=1.0).contains(&hold) && (hold == 0.0 || self.arm_servo_gain > 0.0)) {
+            return Err(
+                "arm_hold_speed must be in 0..=1 m/s, and above 0 needs arm_servo_gain > 0".into(),
             );
         }
         let k = self.arm_twist_orientation_weight;
@@ -1033,6 +1049,17 @@ impl Env {
         )
     }
 
+    /// The servo's share while the base moves (`arm_hold_speed`, m/s; 0 is off): 1 up to
+    /// that horizontal speed, falling linearly to 0 at twice it.
+    fn arm_hold_share(&self, hold_speed: f32) -> f32 {
+        if hold_speed <= 0.0 {
+            return 1.0;
+        }
+        let v = self.world.base_linvel();
+        let speed = v.x.hypot(v.y);
+        (2.0 - speed / hold_speed).clamp(0.0, 1.0)
+    }
+
     /// The arm's joint speeds, rad/s, that move the EE at the twist its actions command
     /// (`arm_twist_scale`, base frame), plus the servo's (`arm_servo_gain`): damped least
     /// squares, q̇ = Jᵀ(JJᵀ + λ²I)⁻¹ẋ (or the linear part first,
@@ -1048,7 +1075,8 @@ impl Env {
         let mut w = rotation * (share * ang * Vector::new(a[3], a[4], a[5]));
         let mut within_slack = false;
         let goal_servo = cfg.arm_servo_goal_steps > 0 && self.arm_goal_active;
-        // The servo's own share, 1 − g(d_base) while it waits for the base.
+        // The servo's own share: 1 − g(d_base) while it waits for the base, times the hold
+        // while the base moves fast.
         let reach = if cfg.arm_servo_waits {
             let r = &cfg.reward;
             let radius = if cfg.arm_wait_radius > 0.0 {
@@ -1059,7 +1087,7 @@ impl Env {
             1.0 - base_gate(self.base_distance(shared), radius, r.gate_steepness)
         } else {
             1.0
-        };
+        } * self.arm_hold_share(cfg.arm_hold_speed);
         if cfg.arm_servo_gain > 0.0 && !goal_servo {
             let (position, turn) = self.ee_error();
             within_slack = position.length() < cfg.arm_twist_position_slack;
