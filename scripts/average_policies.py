@@ -1,6 +1,6 @@
 """Average the policies of several snapshots of one run into one policy file.
 
-    python3 scripts/average_policies.py OUT CHECKPOINT...
+    python3 scripts/average_policies.py [--resumable] OUT CHECKPOINT...
 
 Why: within a run, snapshots 200 iterations apart differ in mean error by up to 5 cm, mostly
 in how many episodes end early (TRAINING_LOG sections 24-26); the average of nearby weights
@@ -12,6 +12,11 @@ millions); the optimiser, runner and curriculum state are dropped, as
 the last snapshot's, with `averaged_from` naming the inputs. Every input must hold the
 same tensors with the same shapes, and the same network and observation layout. Written
 atomically. No third-party packages, so that it runs before any install.
+
+With `--resumable`, the last snapshot's other tensors (the optimiser's moments, the runner's
+and the env's state) are kept too, so that `train --resume` goes on from the average with
+them, at the last snapshot's iteration. Why: the average was the closest policy, and a run
+resumed from it can only start from a checkpoint (TRAINING_LOG section 29).
 """
 
 import json
@@ -34,7 +39,7 @@ def tensor(header: dict, body: bytes, name: str) -> array:
     return values
 
 
-def average(out: str, paths: list[str]) -> None:
+def average(out: str, paths: list[str], resumable: bool = False) -> None:
     if len(paths) < 2:
         raise SystemExit("give at least two checkpoints to average")
     files = [read_safetensors(p) for p in paths]
@@ -61,7 +66,7 @@ def average(out: str, paths: list[str]) -> None:
                 for i, v in enumerate(tensor(header, body, name)):
                     sums[i] += v
             raw = array(TYPECODES[t["dtype"]], [s / len(files) for s in sums]).tobytes()
-        elif name.startswith(KEPT_PREFIXES):
+        elif resumable or name.startswith(KEPT_PREFIXES):
             start, end = t["data_offsets"]
             raw = last_body[start:end]
         else:
@@ -76,6 +81,9 @@ def average(out: str, paths: list[str]) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) < 4:
+    args = sys.argv[1:]
+    resumable = args[:1] == ["--resumable"]
+    args = args[resumable:]
+    if len(args) < 3:
         raise SystemExit(__doc__)
-    average(sys.argv[1], sys.argv[2:])
+    average(args[0], args[1:], resumable)

@@ -1,8 +1,9 @@
 //! [`LunarVecEnv`]: the lunar reach [`EnvPool`] behind `cat_rl::VecEnv`.
 
-use cat_rl::env::{ConstraintSpec, StepView, VecEnv};
+use cat_rl::env::{ConstraintSpec, EnvMirror, SignedPermutation, StepView, VecEnv};
 use lunar_sim::env::{CurriculumState, EnvPool};
 use lunar_sim::task::constraint::{CONSTRAINT_NAMES, HARD, P_RANGE};
+use lunar_sim::task::mirror::Mirror;
 use lunar_sim::task::reward::REWARD_TERMS;
 use lunar_sim::task::{EpisodeInfo, TaskConfig, ACTION_DIM};
 
@@ -60,6 +61,19 @@ impl VecEnv for LunarVecEnv {
 
     fn constraints(&self) -> &[ConstraintSpec] {
         &self.constraints
+    }
+
+    /// The task's left–right mirror (`lunar_sim::task::mirror`), for the symmetry loss.
+    fn mirror(&self) -> Option<EnvMirror> {
+        let mirror = Mirror::new(&self.config);
+        let map = |(source, sign): (&[usize], &[f32])| SignedPermutation {
+            source: source.to_vec(),
+            sign: sign.to_vec(),
+        };
+        Some(EnvMirror {
+            observation: map(mirror.observation_map()),
+            action: map(mirror.action_map()),
+        })
     }
 
     fn reset(&mut self, seed: u64) {
@@ -156,5 +170,35 @@ impl VecEnv for LunarVecEnv {
         out.push(("target_radius_m".into(), self.pool.target_radius() as f64));
         self.finished.clear();
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_trainer_gets_the_tasks_mirror() {
+        let task = TaskConfig {
+            observe_ee_error: true,
+            arm_twist_scale: [0.25, 0.5],
+            ..TaskConfig::default()
+        };
+        let env = LunarVecEnv::new(task.clone(), 2, 0).expect("pool builds");
+        let mirror = env.mirror().expect("the lunar task has a mirror");
+        let (d, a) = (env.obs_dim(), env.action_dim());
+        mirror.observation.validate(d, "observation").unwrap();
+        mirror.action.validate(a, "action").unwrap();
+        let obs = &env.observations()[..d];
+        let (mut theirs, mut ours) = (vec![0.0; d], vec![0.0; d]);
+        Mirror::new(&task).observation(obs, &mut theirs);
+        mirror.observation.apply(obs, &mut ours);
+        assert_eq!(theirs, ours);
+        let action: Vec<f32> = (0..a).map(|i| i as f32 - 7.5).collect();
+        let (mut theirs, mut ours) = (vec![0.0; a], vec![0.0; a]);
+        Mirror::new(&task).action(&action, &mut theirs);
+        mirror.action.apply(&action, &mut ours);
+        assert_eq!(theirs, ours);
+        assert_ne!(ours, action);
     }
 }

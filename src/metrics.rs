@@ -44,6 +44,8 @@ pub fn flatten(m: &IterationMetrics) -> Vec<(String, f64)> {
         out.push((format!("mean_p_{}", c.name), c.mean_p));
     }
     out.extend(m.env_info.iter().cloned());
+    // Last, so that a log resumed from before it existed only gains a column.
+    out.push(("symmetry_loss".into(), m.symmetry_loss));
     out
 }
 

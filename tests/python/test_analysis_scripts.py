@@ -165,7 +165,7 @@ def test_average_policies_by_hand(tmp_path):
                 "log_std": ("F32", [1], [w[0] - 1.0]),
                 "obs_norm.mean": ("F64", [2], [w[1], 0.0]),
                 "obs_norm.count": ("F64", [1], [count]),
-                "optim.adam_m": ("F32", [2], [9.0, 9.0]),
+                "optim.adam_m": ("F32", [2], [count, 9.0]),
             },
             {**meta, "checkpoint": name},
         )
@@ -186,6 +186,13 @@ def test_average_policies_by_hand(tmp_path):
     assert tensors["obs_norm.count"] == [30.0]
     assert "optim.adam_m" not in tensors
     assert metadata["checkpoint"] == "c" and json.loads(metadata["averaged_from"]) == [str(a), str(b), str(c)]
+    # --resumable keeps the last snapshot's other tensors as they are, and averages the same.
+    resumable = tmp_path / "avg-resumable.safetensors"
+    r = subprocess.run(run[:2] + ["--resumable", str(resumable)] + run[3:], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    _, kept = read_safetensors(resumable)
+    assert kept["optim.adam_m"] == [30.0, 9.0]
+    assert {k: v for k, v in kept.items() if k != "optim.adam_m"} == tensors
     # A snapshot of another network is refused, and nothing is written.
     other = write_safetensors(tmp_path / "d", {"actor.0.weight": ("F32", [3], [1.0, 2.0, 3.0])}, meta)
     out2 = tmp_path / "avg2.safetensors"

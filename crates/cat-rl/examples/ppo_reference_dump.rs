@@ -66,6 +66,7 @@ fn main() {
         advantages: &adv,
         returns: &ret,
         old_values: &old_v,
+        mirrored: None,
     };
     let mut pws = PpoWorkspace::new(&ac, rows);
     let stats = ppo_loss_and_grad(&mut ac, &mb, &ppo, &mut pws);

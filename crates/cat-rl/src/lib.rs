@@ -17,9 +17,10 @@ pub mod storage;
 pub mod toy;
 
 pub use cat::{curriculum_p, CatConfig, ConstraintManager, ConstraintStats};
-pub use env::{ConstraintSpec, StepView, VecEnv};
+pub use env::{ConstraintSpec, EnvMirror, SignedPermutation, StepView, VecEnv};
 pub use ppo::{
-    ppo_loss_and_grad, LossStats, LrSchedule, MiniBatch, Ppo, PpoConfig, PpoWorkspace, UpdateStats,
+    ppo_loss_and_grad, symmetry_loss_and_grad, LossStats, LrSchedule, MiniBatch, Ppo, PpoConfig,
+    PpoWorkspace, UpdateStats,
 };
 pub use runner::{
     widen_checkpoint_inputs, IterationMetrics, Runner, RunnerError, Timing, TrainConfig,

@@ -4,6 +4,7 @@
 //! The loss and its gradient are written by hand in [`ppo_loss_and_grad`], generic over
 //! [`Real`] so the tests can check them in `f64` against finite differences.
 
+use crate::env::SignedPermutation;
 use crate::storage::RolloutStorage;
 use policy::{
     clip_grad_norm, gaussian_entropy, gaussian_log_prob, ActorCritic, ActorCriticWorkspace, Adam,
@@ -56,6 +57,12 @@ pub struct PpoConfig {
     pub use_clipped_value_loss: bool,
     /// Adam β and ε.
     pub adam: AdamConfig,
+    /// Weight λ of the symmetry loss λ·mean‖μ(M_o s) − sg(M_a μ(s))‖² over each minibatch,
+    /// M_o and M_a the env's mirror ([`crate::VecEnv::mirror`]) and sg a stop-gradient; 0,
+    /// the default, is off. Why: the lunar policy falls only to its right, and its mirror
+    /// image swaps the sides' endings (TRAINING_LOG §29); the robot and the task are
+    /// left–right symmetric, so the policy should be too.
+    pub symmetry_coef: f64,
 }
 
 impl Default for PpoConfig {
@@ -76,6 +83,7 @@ impl Default for PpoConfig {
             max_grad_norm: 1.0,
             use_clipped_value_loss: true,
             adam: AdamConfig::default(),
+            symmetry_coef: 0.0,
         }
     }
 }
@@ -101,6 +109,9 @@ pub struct MiniBatch<'a, T> {
     pub returns: &'a [T],
     /// V_old(s), `rows`.
     pub old_values: &'a [T],
+    /// The mirror images M_o s of the observations, normalised, `rows×D`, and M_a, for
+    /// the symmetry loss; `None` without it.
+    pub mirrored: Option<(&'a [T], &'a SignedPermutation)>,
 }
 
 /// Loss terms of one minibatch (as `f64`, whatever the precision of the computation).
@@ -118,6 +129,9 @@ pub struct LossStats {
     pub kl: f64,
     /// Fraction of samples with |ratio − 1| > ε.
     pub clip_fraction: f64,
+    /// The symmetry loss, weighted (0 when off).
+    #[serde(default)]
+    pub symmetry: f64,
 }
 
 /// Scratch for [`ppo_loss_and_grad`].
@@ -130,6 +144,7 @@ pub struct PpoWorkspace<T> {
     d_mu: Vec<T>,
     d_v: Vec<T>,
     d_ls: Vec<T>,
+    target: Vec<T>,
     dims: PerDim<T>,
 }
 
@@ -151,6 +166,7 @@ impl<T: Real> PpoWorkspace<T> {
             d_mu: vec![T::ZERO; max_rows * a],
             d_v: vec![T::ZERO; max_rows],
             d_ls: vec![T::ZERO; a],
+            target: vec![T::ZERO; max_rows * a],
             dims: PerDim {
                 log_std: vec![T::ZERO; a],
                 inv_var: vec![T::ZERO; a],
@@ -167,9 +183,11 @@ impl<T: Real> PpoWorkspace<T> {
 /// L_surr = mean(max(−A·r, −A·clip(r, 1−ε, 1+ε)))
 /// V_c    = V_old + clip(V − V_old, −ε, ε)
 /// L_V    = mean(max((V − R)², (V_c − R)²))          (or mean((V − R)²) unclipped)
-/// L      = L_surr + c_v·L_V − c_e·mean(H[π])
+/// L      = L_surr + c_v·L_V − c_e·mean(H[π])  (+ the symmetry loss, below)
 /// ```
 /// Where `max` ties, the gradient follows the unclipped branch (it is the same value there).
+/// With `mb.mirrored` and `cfg.symmetry_coef` > 0 it adds [`symmetry_loss_and_grad`] towards
+/// the target M_a μ(s), taken as a constant.
 pub fn ppo_loss_and_grad<T: Real>(
     ac: &mut ActorCritic<T>,
     mb: &MiniBatch<'_, T>,
@@ -274,17 +292,66 @@ pub fn ppo_loss_and_grad<T: Real>(
     ac.critic_backward(mb.obs, rows, &d_v, &mut ws.ac);
     ws.d_mu = d_mu;
     ws.d_v = d_v;
+    let symmetry = match mb.mirrored {
+        Some((mirrored_obs, action_mirror)) if cfg.symmetry_coef > 0.0 => {
+            let mut target = std::mem::take(&mut ws.target);
+            for (t, m) in target.chunks_mut(a).zip(ws.mu.chunks(a)).take(rows) {
+                action_mirror.apply(m, t);
+            }
+            let l = symmetry_loss_and_grad(
+                ac,
+                mirrored_obs,
+                &target[..rows * a],
+                rows,
+                cfg.symmetry_coef,
+                ws,
+            );
+            ws.target = target;
+            l
+        }
+        _ => 0.0,
+    };
     let n = rows as f64;
     let surrogate = surr_sum / n;
     let value = v_sum / n;
     LossStats {
-        loss: surrogate + cfg.value_loss_coef * value - cfg.entropy_coef * entropy,
+        loss: surrogate + cfg.value_loss_coef * value - cfg.entropy_coef * entropy + symmetry,
         surrogate,
         value,
         entropy,
         kl: kl_sum / n,
         clip_fraction: clipped as f64 / n,
+        symmetry,
     }
+}
+
+/// The symmetry loss λ·mean over rows of ‖μ(s_M) − target‖² for `rows` normalised
+/// observations `mirrored_obs` (`rows×D`) and constant targets (`rows×A`), and its
+/// gradient, **added** to `ac.grads` (the actor's weights only). Returns the loss.
+pub fn symmetry_loss_and_grad<T: Real>(
+    ac: &mut ActorCritic<T>,
+    mirrored_obs: &[T],
+    target: &[T],
+    rows: usize,
+    coef: f64,
+    ws: &mut PpoWorkspace<T>,
+) -> f64 {
+    let a = ac.config().action_dim;
+    let mut d_mu = std::mem::take(&mut ws.d_mu);
+    let scale = T::from_f64(coef / rows as f64);
+    let two = T::from_f64(2.0);
+    let mut sum = 0.0f64;
+    {
+        let mu = ac.actor_forward(mirrored_obs, rows, &mut ws.ac);
+        for i in 0..rows * a {
+            let r = mu[i] - target[i];
+            sum += (r * r).to_f64();
+            d_mu[i] = two * scale * r;
+        }
+    }
+    ac.actor_backward(mirrored_obs, rows, &d_mu[..rows * a], &mut ws.ac);
+    ws.d_mu = d_mu;
+    coef * sum / rows as f64
 }
 
 /// Averages of one update (all epochs and minibatches).
@@ -320,6 +387,8 @@ pub struct Ppo {
     mb_adv: Vec<f32>,
     mb_ret: Vec<f32>,
     mb_val: Vec<f32>,
+    mb_mirrored: Vec<f32>,
+    action_mirror: Option<SignedPermutation>,
 }
 
 impl Ppo {
@@ -339,8 +408,18 @@ impl Ppo {
             mb_adv: vec![0.0; mbs],
             mb_ret: vec![0.0; mbs],
             mb_val: vec![0.0; mbs],
+            mb_mirrored: Vec::new(),
+            action_mirror: None,
             cfg,
         }
+    }
+
+    /// Turns the symmetry loss's mirror on: M_a, the reflection of one action row. The
+    /// rollout then has to carry the mirrored observations
+    /// ([`RolloutStorage::obs_mirrored`]).
+    pub fn set_action_mirror(&mut self, mirror: SignedPermutation) {
+        self.mb_mirrored = vec![0.0; self.mb_obs.len()];
+        self.action_mirror = Some(mirror);
     }
 
     /// Runs `num_learning_epochs × num_mini_batches` gradient steps on the rollout (returns and
@@ -378,6 +457,16 @@ impl Ppo {
                     self.mb_ret[r] = st.returns[k];
                     self.mb_val[r] = st.values[k];
                 }
+                let mirrored = match &self.action_mirror {
+                    Some(m) if self.cfg.symmetry_coef > 0.0 => {
+                        for (r, &k) in idx.iter().enumerate() {
+                            self.mb_mirrored[r * d..(r + 1) * d]
+                                .copy_from_slice(&st.obs_mirrored[k * d..(k + 1) * d]);
+                        }
+                        Some((&self.mb_mirrored[..mbs * d], m))
+                    }
+                    _ => None,
+                };
                 let mb = MiniBatch {
                     rows: mbs,
                     obs: &self.mb_obs[..mbs * d],
@@ -388,6 +477,7 @@ impl Ppo {
                     advantages: &self.mb_adv[..mbs],
                     returns: &self.mb_ret[..mbs],
                     old_values: &self.mb_val[..mbs],
+                    mirrored,
                 };
                 let ls = ppo_loss_and_grad(ac, &mb, &self.cfg, &mut self.ws);
                 if !ls.loss.is_finite() || !ls.kl.is_finite() {
@@ -412,6 +502,7 @@ impl Ppo {
                 acc.entropy += ls.entropy;
                 acc.kl += ls.kl;
                 acc.clip_fraction += ls.clip_fraction;
+                acc.symmetry += ls.symmetry;
                 gn += norm;
                 count += 1;
             }
@@ -424,6 +515,7 @@ impl Ppo {
             entropy: acc.entropy / c,
             kl: acc.kl / c,
             clip_fraction: acc.clip_fraction / c,
+            symmetry: acc.symmetry / c,
         };
         if !ac.params_finite() {
             return Err(NonFinite("non-finite parameters after the update".into()));

@@ -3,7 +3,7 @@
 //! exact resume, and a NaN guard.
 
 use crate::cat::{CatConfig, ConstraintManager, ConstraintStats};
-use crate::env::VecEnv;
+use crate::env::{SignedPermutation, VecEnv};
 use crate::ppo::{Ppo, PpoConfig};
 use crate::storage::RolloutStorage;
 use policy::io::{policy_from_safetensors, policy_to_safetensors, FileError, SafeTensors, Tensor};
@@ -120,6 +120,9 @@ pub struct IterationMetrics {
     pub kl: f64,
     /// Mean fraction of clipped ratios.
     pub clip_fraction: f64,
+    /// Mean weighted symmetry loss (0 without it, [`PpoConfig::symmetry_coef`]).
+    #[serde(default)]
+    pub symmetry_loss: f64,
     /// Mean gradient norm before clipping.
     pub grad_norm: f64,
     /// Mean raw env reward per step.
@@ -206,6 +209,8 @@ pub struct Runner<E: VecEnv> {
     total_env_steps: u64,
     ws: ActorCriticWorkspace<f32>,
     obs_n: Vec<f32>,
+    /// With the symmetry loss: M_o, and the mirrored raw and normalised observations.
+    obs_mirror: Option<(SignedPermutation, Vec<f32>, Vec<f32>)>,
     actions: Vec<f32>,
     delta: Vec<f32>,
     ep_return: Vec<f64>,
@@ -288,14 +293,35 @@ impl<E: VecEnv> Runner<E> {
         let ac = ActorCritic::<f32>::new(net, &mut rng);
         let env_seed = rng.next_u64();
         env.reset(env_seed);
-        let ppo = Ppo::new(cfg.ppo.clone(), &ac, b);
+        let mut ppo = Ppo::new(cfg.ppo.clone(), &ac, b);
+        let mut storage = RolloutStorage::new(cfg.num_steps_per_env, n, d, a);
+        let symmetry = cfg.ppo.symmetry_coef;
+        if !(symmetry.is_finite() && symmetry >= 0.0) {
+            return bad(format!("symmetry_coef {symmetry} must be finite and ≥ 0"));
+        }
+        let obs_mirror = if symmetry > 0.0 {
+            let Some(mirror) = env.mirror() else {
+                return bad("symmetry_coef > 0 needs an env with a mirror".into());
+            };
+            mirror
+                .observation
+                .validate(d, "observation")
+                .and_then(|_| mirror.action.validate(a, "action"))
+                .map_err(RunnerError::Config)?;
+            ppo.set_action_mirror(mirror.action);
+            storage.obs_mirrored = vec![0.0; b * d];
+            Some((mirror.observation, vec![0.0; n * d], vec![0.0; n * d]))
+        } else {
+            None
+        };
         let mut cat = ConstraintManager::new(specs, cfg.cat.clone());
         cat.set_progress(0, cfg.max_iterations);
         Ok(Runner {
             ws: ac.workspace(n),
-            storage: RolloutStorage::new(cfg.num_steps_per_env, n, d, a),
+            storage,
             norm: RunningNorm::new(d, cfg.obs_clip, 1e-2),
             obs_n: vec![0.0; n * d],
+            obs_mirror,
             actions: vec![0.0; n * a],
             delta: vec![0.0; n],
             ep_return: vec![0.0; n],
@@ -351,6 +377,25 @@ impl<E: VecEnv> Runner<E> {
         }
     }
 
+    /// The mirror images of the current observations, normalised with the statistics the
+    /// observations were (the normaliser is not updated with them), into the rollout's
+    /// rows `rows` (symmetry loss only).
+    fn store_mirrored_obs(&mut self, rows: std::ops::Range<usize>) {
+        let Some((mirror, raw, normalised)) = &mut self.obs_mirror else {
+            return;
+        };
+        let d = self.env.obs_dim();
+        for (m, o) in raw.chunks_mut(d).zip(self.env.observations().chunks(d)) {
+            mirror.apply(o, m);
+        }
+        if self.cfg.obs_normalization {
+            self.norm.normalize(raw, normalised);
+        } else {
+            normalised.copy_from_slice(raw);
+        }
+        self.storage.obs_mirrored[rows.start * d..rows.end * d].copy_from_slice(normalised);
+    }
+
     /// Runs one iteration: `num_steps_per_env` env steps, returns, PPO update.
     pub fn step_iteration(&mut self) -> Result<IterationMetrics, RunnerError> {
         let it = self.iteration;
@@ -379,6 +424,7 @@ impl<E: VecEnv> Runner<E> {
             self.normalize_obs(true);
             let rows = t * n..(t + 1) * n;
             self.storage.obs[rows.start * d..rows.end * d].copy_from_slice(&self.obs_n);
+            self.store_mirrored_obs(rows.clone());
             let mu = self.ac.actor_forward(&self.obs_n, n, &mut self.ws);
             self.storage.mu[rows.start * a..rows.end * a].copy_from_slice(mu);
             let v = self.ac.critic_forward(&self.obs_n, n, &mut self.ws);
@@ -467,6 +513,7 @@ impl<E: VecEnv> Runner<E> {
             entropy: up.mean.entropy,
             kl: up.mean.kl,
             clip_fraction: up.mean.clip_fraction,
+            symmetry_loss: up.mean.symmetry,
             grad_norm: up.grad_norm,
             mean_reward: rew_sum / samples,
             mean_cat_reward: cat_rew_sum / samples,

@@ -17,6 +17,9 @@ pub struct RolloutStorage {
     pub action_dim: usize,
     /// Normalised observations the policy saw, `T·N×D`.
     pub obs: Vec<f32>,
+    /// With the symmetry loss, the mirror images of the observations, normalised as the
+    /// observations were, `T·N×D`; empty without it.
+    pub obs_mirrored: Vec<f32>,
     /// Sampled actions, `T·N×A`.
     pub actions: Vec<f32>,
     /// log π_old(a|s), `T·N`.
@@ -47,6 +50,7 @@ impl RolloutStorage {
             obs_dim,
             action_dim,
             obs: vec![0.0; b * obs_dim],
+            obs_mirrored: Vec::new(),
             actions: vec![0.0; b * action_dim],
             log_probs: vec![0.0; b],
             mu: vec![0.0; b * action_dim],

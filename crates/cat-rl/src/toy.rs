@@ -1,6 +1,6 @@
 //! Small deterministic envs for tests and examples (no physics engine).
 
-use crate::env::{ConstraintSpec, StepView, VecEnv};
+use crate::env::{ConstraintSpec, EnvMirror, SignedPermutation, StepView, VecEnv};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -10,7 +10,9 @@ use rand_chacha::ChaCha8Rng;
 /// * observation: `[g − p (2), p (2)]` in m;
 /// * reward: `max(0, 1 − ‖p − g‖)` per step (≥ 0, as CaT wants);
 /// * episodes of 32 steps (time-out, `truncated`); never `terminated`;
-/// * optional soft constraint `speed`: violation `max(0, ‖v‖ − 0.5 m/s)`.
+/// * optional soft constraint `speed`: violation `max(0, ‖v‖ − 0.5 m/s)`;
+/// * a mirror y → −y ([`VecEnv::mirror`]; the square and the goals are symmetric), unless
+///   `has_mirror` is cleared.
 #[derive(Clone, Debug)]
 pub struct PointMass {
     n: usize,
@@ -29,6 +31,8 @@ pub struct PointMass {
     steps: u64,
     /// Emit a NaN reward at this global step (tests of the NaN guard).
     pub nan_at_step: Option<u64>,
+    /// Whether [`VecEnv::mirror`] gives the reflection y → −y (true by default).
+    pub has_mirror: bool,
 }
 
 /// Episode length of [`PointMass`] in policy steps.
@@ -61,6 +65,7 @@ impl PointMass {
             final_count: 0,
             steps: 0,
             nan_at_step: None,
+            has_mirror: true,
         };
         s.reset(0);
         s
@@ -103,6 +108,19 @@ impl VecEnv for PointMass {
     }
     fn observations(&self) -> &[f32] {
         &self.obs
+    }
+    fn mirror(&self) -> Option<EnvMirror> {
+        self.has_mirror.then(|| EnvMirror {
+            // [g − p, p]: both y components negate; so does the commanded vy.
+            observation: SignedPermutation {
+                source: vec![0, 1, 2, 3],
+                sign: vec![1.0, -1.0, 1.0, -1.0],
+            },
+            action: SignedPermutation {
+                source: vec![0, 1],
+                sign: vec![1.0, -1.0],
+            },
+        })
     }
     fn step(&mut self, actions: &[f32]) -> StepView<'_> {
         let k = self.specs.len();

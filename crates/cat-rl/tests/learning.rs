@@ -112,3 +112,57 @@ fn cat_reduces_constraint_violations() {
         "constrained policy still reaches: final distance {d0:.3} -> {d1:.3} m"
     );
 }
+
+/// Mean ‖μ(M s) − M μ(s)‖² of `r`'s actor over observations of the point mass's square
+/// (M: y → −y), normalised as the runner normalises them.
+fn asymmetry(r: &Runner<PointMass>) -> f64 {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let rows = 256;
+    let raw: Vec<f32> = (0..rows * 4).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let reflect = |o: &[f32]| -> Vec<f32> {
+        o.chunks(4)
+            .flat_map(|o| [o[0], -o[1], o[2], -o[3]])
+            .collect()
+    };
+    let mut ws = r.ac.workspace(rows);
+    let mut normalised = vec![0.0; raw.len()];
+    r.norm.normalize(&raw, &mut normalised);
+    let mu = r.ac.actor_forward(&normalised, rows, &mut ws).to_vec();
+    r.norm.normalize(&reflect(&raw), &mut normalised);
+    let mu_m = r.ac.actor_forward(&normalised, rows, &mut ws).to_vec();
+    let sum: f32 = mu
+        .chunks(2)
+        .zip(mu_m.chunks(2))
+        .map(|(a, b)| (b[0] - a[0]).powi(2) + (b[1] + a[1]).powi(2))
+        .sum();
+    sum as f64 / rows as f64
+}
+
+#[test]
+fn the_symmetry_loss_makes_the_policy_its_own_mirror_image() {
+    let train = |symmetry_coef: f64| {
+        let mut c = cfg(15, 4);
+        c.ppo.symmetry_coef = symmetry_coef;
+        let mut r = Runner::new(PointMass::new(32, false), c).unwrap();
+        r.train(15, |_| true).unwrap();
+        asymmetry(&r)
+    };
+    let (without, with) = (train(0.0), train(1.0));
+    eprintln!("asymmetry: {without} without the loss, {with} with it");
+    assert!(
+        with < 0.2 * without,
+        "asymmetry {with} with the loss against {without} without"
+    );
+    let mut env = PointMass::new(8, false);
+    env.has_mirror = false;
+    let mut c = cfg(1, 4);
+    c.ppo.symmetry_coef = 0.5;
+    let err = Runner::new(env, c)
+        .err()
+        .expect("no mirror, no symmetry loss");
+    assert!(
+        err.to_string().contains("needs an env with a mirror"),
+        "{err}"
+    );
+}

@@ -3,7 +3,10 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use cat_rl::{ppo_loss_and_grad, MiniBatch, PpoConfig, PpoWorkspace};
+use cat_rl::{
+    ppo_loss_and_grad, symmetry_loss_and_grad, MiniBatch, PpoConfig, PpoWorkspace,
+    SignedPermutation,
+};
 use policy::{gaussian_log_prob, ActorCritic, ActorCriticConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -84,6 +87,7 @@ fn mb<'a, T>(b: &'a BatchT<T>) -> MiniBatch<'a, T> {
         advantages: &b.adv,
         returns: &b.ret,
         old_values: &b.val,
+        mirrored: None,
     }
 }
 
@@ -179,5 +183,100 @@ fn ppo_f32_matches_f64_reference() {
     let scale = ac.grads.iter().fold(0.0f64, |m, g| m.max(g.abs()));
     for (a, b) in ac32.grads.iter().zip(&ac.grads) {
         assert!((*a as f64 - b).abs() <= 1e-5 * scale, "{a} vs {b}");
+    }
+}
+
+/// The 3 actions mirrored: the first two swap, the third negates.
+fn action_mirror() -> SignedPermutation {
+    SignedPermutation {
+        source: vec![1, 0, 2],
+        sign: vec![1.0, 1.0, -1.0],
+    }
+}
+
+#[test]
+fn symmetry_loss_gradient_matches_finite_differences() {
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let (mut ac, b) = make(&mut rng);
+    let rows = b.rows;
+    let mirrored: Vec<f64> = (0..rows * 4).map(|_| rng.random_range(-1.5..1.5)).collect();
+    let target: Vec<f64> = (0..rows * 3).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let coef = 0.7;
+    let mut ws = PpoWorkspace::new(&ac, rows);
+    ac.zero_grads();
+    let loss = symmetry_loss_and_grad(&mut ac, &mirrored, &target, rows, coef, &mut ws);
+    let g = ac.grads.clone();
+    // By hand: λ · mean over rows of the squared distance to the target.
+    let mut aws = ac.workspace(rows);
+    let mu = ac.actor_forward(&mirrored, rows, &mut aws).to_vec();
+    let by_hand = coef
+        * mu.iter()
+            .zip(&target)
+            .map(|(m, t)| (m - t) * (m - t))
+            .sum::<f64>()
+        / rows as f64;
+    assert!((loss - by_hand).abs() < 1e-12, "{loss} against {by_hand}");
+    let h = 1e-6;
+    let mut worst = 0.0f64;
+    for i in 0..ac.params.len() {
+        let p0 = ac.params[i];
+        ac.params[i] = p0 + h;
+        let lp = symmetry_loss_and_grad(&mut ac, &mirrored, &target, rows, coef, &mut ws);
+        ac.params[i] = p0 - h;
+        let lm = symmetry_loss_and_grad(&mut ac, &mirrored, &target, rows, coef, &mut ws);
+        ac.params[i] = p0;
+        let fd = (lp - lm) / (2.0 * h);
+        worst = worst.max((g[i] - fd).abs() / g[i].abs().max(fd.abs()).max(1e-6));
+    }
+    assert!(worst <= 1e-4, "worst relative error {worst:e}");
+    // The log-std and the critic take no part.
+    assert!(g[ac.log_std_offset()..].iter().all(|x| *x == 0.0));
+    // At its target the loss and its gradient vanish.
+    ac.zero_grads();
+    let at = symmetry_loss_and_grad(&mut ac, &mirrored, &mu, rows, coef, &mut ws);
+    assert!(at.abs() < 1e-24 && ac.grads.iter().all(|x| x.abs() < 1e-12));
+}
+
+#[test]
+fn ppo_loss_with_symmetry_adds_the_pull_towards_the_mirrored_mean() {
+    let mut rng = ChaCha8Rng::seed_from_u64(14);
+    let (mut ac, b) = make(&mut rng);
+    let b64 = cast::<f64>(&b);
+    let rows = b.rows;
+    let mirrored_obs: Vec<f64> = (0..rows * 4).map(|_| rng.random_range(-1.5..1.5)).collect();
+    let mirror = action_mirror();
+    let cfg = PpoConfig {
+        symmetry_coef: 0.3,
+        ..PpoConfig::default()
+    };
+    let mut ws = PpoWorkspace::new(&ac, rows);
+    let plain = ppo_loss_and_grad(&mut ac, &mb(&b64), &cfg, &mut ws);
+    let g_plain = ac.grads.clone();
+    let with = ppo_loss_and_grad(
+        &mut ac,
+        &MiniBatch {
+            mirrored: Some((&mirrored_obs, &mirror)),
+            ..mb(&b64)
+        },
+        &cfg,
+        &mut ws,
+    );
+    let g_with = ac.grads.clone();
+    // The target M_a μ(s), by hand: (μ₁, μ₀, −μ₂) per row.
+    let mut aws = ac.workspace(rows);
+    let mu = ac.actor_forward(&b64.obs, rows, &mut aws).to_vec();
+    let target: Vec<f64> = mu.chunks(3).flat_map(|m| [m[1], m[0], -m[2]]).collect();
+    ac.zero_grads();
+    let alone = symmetry_loss_and_grad(&mut ac, &mirrored_obs, &target, rows, 0.3, &mut ws);
+    assert!(alone > 0.0 && plain.symmetry == 0.0);
+    assert!((with.symmetry - alone).abs() < 1e-12);
+    assert!((with.loss - plain.loss - alone).abs() < 1e-12);
+    for i in 0..g_with.len() {
+        let want = g_plain[i] + ac.grads[i];
+        assert!(
+            (g_with[i] - want).abs() <= 1e-12 * want.abs().max(1.0),
+            "parameter {i}: {} against {want}",
+            g_with[i]
+        );
     }
 }

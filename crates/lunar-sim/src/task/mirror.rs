@@ -139,6 +139,17 @@ impl Mirror {
         }
     }
 
+    /// The observation's map as (source, sign): entry i of the mirror image is
+    /// sign\[i\] × entry source\[i\] of the observation. For a trainer's symmetry loss.
+    pub fn observation_map(&self) -> (&[usize], &[f32]) {
+        (&self.observation.source, &self.observation.sign)
+    }
+
+    /// The action's map as (source, sign), as [`Mirror::observation_map`].
+    pub fn action_map(&self) -> (&[usize], &[f32]) {
+        (&self.action.source, &self.action.sign)
+    }
+
     /// Writes the mirror image of one env's observation `obs` into `out` (both of
     /// [`TaskConfig::obs_dim`] entries).
     pub fn observation(&self, obs: &[f32], out: &mut [f32]) {
