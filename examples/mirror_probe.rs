@@ -9,6 +9,10 @@
 //!   gives the same figures on either side, and an asymmetric one swaps its sides;
 //! - the two averaged, ½ (π(o) + M_a π(M_o o)): a symmetric policy made of the two.
 //!
+//! It also prints the policy's asymmetry on the states each of the last two visits: the
+//! mean of ‖M_a π(M_o o) − π(o)‖² over steps and envs (0 for a symmetric policy), for the
+//! legs' actions and the arm's.
+//!
 //! `cargo run --release --example mirror_probe -- POLICY_FILE [EPISODES]` (256 by
 //! default; TRAINING_LOG.md, section 29).
 
@@ -16,6 +20,7 @@ use std::path::Path;
 
 use lunar_cat::eval::error_cell;
 use lunar_cat::policy_file::load_lunar_policy;
+use lunar_sim::config::NUM_LEG_JOINTS;
 use lunar_sim::env::EnvPool;
 use lunar_sim::task::mirror::Mirror;
 use lunar_sim::task::{EpisodeInfo, ACTION_DIM};
@@ -44,10 +49,12 @@ fn main() {
     let mirror = Mirror::new(&task);
     let dim = task.obs_dim();
     let steps = task.episode_steps() + 1;
-    let mut run = |how: &str| -> Vec<EpisodeInfo> {
+    // The episodes, and the mean over steps and envs of ‖M_a π(M_o o) − π(o)‖², legs and arm.
+    let mut run = |how: &str| -> (Vec<EpisodeInfo>, [f64; 2]) {
         let mut pool = EnvPool::new(task.clone(), envs, SEED).unwrap_or_else(|e| panic!("{e}"));
         pool.reset();
         let mut mirrored_obs = vec![0.0; envs * dim];
+        let (mut asymmetry, mut rows) = ([0.0f64; 2], 0usize);
         let act = |obs: &[f32]| -> Vec<f32> {
             let direct = policy.act(obs).to_vec();
             if how == "policy" {
@@ -61,6 +68,11 @@ fn main() {
             for (o, r) in out.chunks_mut(ACTION_DIM).zip(reflected.chunks(ACTION_DIM)) {
                 mirror.action(r, o);
             }
+            for (i, (o, d)) in out.iter().zip(&direct).enumerate() {
+                asymmetry[(i % ACTION_DIM >= NUM_LEG_JOINTS) as usize] +=
+                    ((o - d) * (o - d)) as f64;
+            }
+            rows += envs;
             if how == "average" {
                 for (o, d) in out.iter_mut().zip(&direct) {
                     *o = 0.5 * (*o + d);
@@ -68,8 +80,11 @@ fn main() {
             }
             out
         };
-        pool.first_episodes(steps, act, |_| {})
-            .unwrap_or_else(|e| panic!("{e}"))
+        let episodes = pool
+            .first_episodes(steps, act, |_| {})
+            .unwrap_or_else(|e| panic!("{e}"));
+        let per_row = |sum: f64| sum / rows.max(1) as f64;
+        (episodes, asymmetry.map(per_row))
     };
     let cases = [
         ("policy", run("policy")),
@@ -79,9 +94,15 @@ fn main() {
     println!(
         "{envs} episodes (seed {SEED}), final error: position cm / orientation deg; ended early"
     );
+    for (name, (_, [legs, arm])) in &cases[1..] {
+        println!(
+            "asymmetry on the states of the {name} run, the mean of |M_a pi(M_o o) - pi(o)|^2 over its steps: legs {legs:.4}, arm {arm:.4}"
+        );
+    }
     println!("target bearing | n | policy | mirror image | the two averaged");
     let bearings: Vec<f32> = cases[0]
         .1
+         .0
         .iter()
         .map(|e| e.target_bearing.to_degrees())
         .collect();
@@ -100,7 +121,7 @@ fn main() {
     for (label, sel) in rows {
         let cells: Vec<String> = cases
             .iter()
-            .map(|(_, infos)| error_cell(infos, &sel, 1))
+            .map(|(_, (infos, _))| error_cell(infos, &sel, 1))
             .collect();
         println!("{label} | {} | {}", sel.len(), cells.join(" | "));
     }
