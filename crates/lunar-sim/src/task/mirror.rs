@@ -19,7 +19,8 @@ use super::{TaskConfig, EE_ERROR_LAYOUT, OBS_DIM, STANCE_OBS};
 use crate::config::{NUM_JOINTS, NUM_LEG_JOINTS};
 use crate::world::{SCAN_NX, SCAN_NY};
 
-/// Joints whose axis is x or z in their parent's frame: a reflection negates them.
+/// The arm joints (indices among its six: waist, forearm roll, wrist rotate) whose axis is z
+/// or x in their parent's frame: a reflection negates them.
 const NEGATED_ARM_JOINTS: [usize; 3] = [0, 3, 5];
 
 /// A signed permutation of a vector's entries.
