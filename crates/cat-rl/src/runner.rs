@@ -209,8 +209,8 @@ pub struct Runner<E: VecEnv> {
     total_env_steps: u64,
     ws: ActorCriticWorkspace<f32>,
     obs_n: Vec<f32>,
-    /// With the symmetry loss: M_o, and the mirrored raw and normalised observations.
-    obs_mirror: Option<(SignedPermutation, Vec<f32>, Vec<f32>)>,
+    /// With the symmetry loss: M_o, and a buffer for the mirrored raw observations.
+    obs_mirror: Option<(SignedPermutation, Vec<f32>)>,
     actions: Vec<f32>,
     delta: Vec<f32>,
     ep_return: Vec<f64>,
@@ -310,7 +310,7 @@ impl<E: VecEnv> Runner<E> {
                 .map_err(RunnerError::Config)?;
             ppo.set_action_mirror(mirror.action);
             storage.obs_mirrored = vec![0.0; b * d];
-            Some((mirror.observation, vec![0.0; n * d], vec![0.0; n * d]))
+            Some((mirror.observation, vec![0.0; n * d]))
         } else {
             None
         };
@@ -381,19 +381,19 @@ impl<E: VecEnv> Runner<E> {
     /// observations were (the normaliser is not updated with them), into the rollout's
     /// rows `rows` (symmetry loss only).
     fn store_mirrored_obs(&mut self, rows: std::ops::Range<usize>) {
-        let Some((mirror, raw, normalised)) = &mut self.obs_mirror else {
+        let Some((mirror, raw)) = &mut self.obs_mirror else {
             return;
         };
         let d = self.env.obs_dim();
         for (m, o) in raw.chunks_mut(d).zip(self.env.observations().chunks(d)) {
             mirror.apply(o, m);
         }
+        let out = &mut self.storage.obs_mirrored[rows.start * d..rows.end * d];
         if self.cfg.obs_normalization {
-            self.norm.normalize(raw, normalised);
+            self.norm.normalize(raw, out);
         } else {
-            normalised.copy_from_slice(raw);
+            out.copy_from_slice(raw);
         }
-        self.storage.obs_mirrored[rows.start * d..rows.end * d].copy_from_slice(normalised);
     }
 
     /// Runs one iteration: `num_steps_per_env` env steps, returns, PPO update.
