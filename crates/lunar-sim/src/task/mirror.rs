@@ -15,7 +15,7 @@
 //! arm's waist, forearm roll and wrist rotate) negate. Their default angles are 0 or
 //! mirror images, so the offsets from the default pose mirror as the angles do.
 
-use super::{TaskConfig, EE_ERROR_LAYOUT, OBS_DIM, STANCE_OBS};
+use super::TaskConfig;
 use crate::config::{NUM_JOINTS, NUM_LEG_JOINTS};
 use crate::world::{SCAN_NX, SCAN_NY};
 
@@ -90,39 +90,42 @@ impl Mirror {
     /// [`TaskConfig::arm_twist`].
     pub fn new(cfg: &TaskConfig) -> Self {
         let mut obs = SignedPermutation::identity(cfg.obs_dim());
-        obs.vector(0); // projected gravity
-        obs.vector(3); // base linear velocity
-        obs.pseudo_vector(6); // base angular velocity
-        obs.joints(9); // joint position offsets
-        obs.joints(27); // joint velocities
-                        // The previous action: the arm's part is observed as its PD target's offset
-                        // when the arm integrates, a joint-space quantity either way.
-        obs.joints(45);
-        for (foot, other) in [(0, 1), (1, 0), (2, 3), (3, 2)] {
-            obs.set(63 + foot, 63 + other, 1.0);
-        }
-        for i in 0..SCAN_NX {
-            for k in 0..SCAN_NY {
-                obs.set(
-                    67 + i * SCAN_NY + k,
-                    67 + i * SCAN_NY + (SCAN_NY - 1 - k),
-                    1.0,
-                );
+        // Slice by slice from the task's own layout, so that a slice added to it must be
+        // given its reflection here.
+        for (name, range) in cfg.obs_layout() {
+            let at = range.start;
+            match name {
+                "projected_gravity"
+                | "base_linear_velocity"
+                | "target_position"
+                | "ee_position_error" => obs.vector(at),
+                "base_angular_velocity" | "ee_rotation_error" => obs.pseudo_vector(at),
+                // The previous action's arm part is its PD target's offset when the arm
+                // integrates: a joint-space quantity either way.
+                "joint_position_offset" | "joint_velocity" | "previous_action" => obs.joints(at),
+                "foot_contact" => {
+                    for (foot, other) in [(0, 1), (1, 0), (2, 3), (3, 2)] {
+                        obs.set(at + foot, at + other, 1.0);
+                    }
+                }
+                "height_scan" => {
+                    for i in 0..SCAN_NX {
+                        for k in 0..SCAN_NY {
+                            let row = at + i * SCAN_NY;
+                            obs.set(row + k, row + (SCAN_NY - 1 - k), 1.0);
+                        }
+                    }
+                }
+                // (w, x, y, z): x and z negate.
+                "target_orientation_wxyz" => {
+                    obs.set(at + 1, at + 1, -1.0);
+                    obs.set(at + 3, at + 3, -1.0);
+                }
+                // (x forward, y left): y negates.
+                "stance_offset" => obs.set(at + 1, at + 1, -1.0),
+                "stance_yaw_error" => obs.set(at, at, -1.0),
+                other => panic!("the mirror has no reflection for observation slice {other}"),
             }
-        }
-        obs.vector(254); // target position
-        obs.set(258, 258, -1.0); // target orientation (w, x, y, z): x and z negate
-        obs.set(260, 260, -1.0);
-        let mut end = OBS_DIM;
-        if cfg.observe_ee_error {
-            obs.vector(EE_ERROR_LAYOUT[0].1.start);
-            obs.pseudo_vector(EE_ERROR_LAYOUT[1].1.start);
-            end = EE_ERROR_LAYOUT[1].1.end;
-        }
-        if cfg.observe_stance {
-            debug_assert_eq!(STANCE_OBS.map(|(_, w)| w), [2, 1]);
-            obs.set(end + 1, end + 1, -1.0); // the stance's y offset
-            obs.set(end + 2, end + 2, -1.0); // and its yaw less the base's
         }
         let mut action = SignedPermutation::identity(NUM_JOINTS);
         action.joints(0);
