@@ -247,6 +247,8 @@ pub struct EvalReport {
     pub episodes: Vec<EpisodeRecord>,
     /// Wall-clock time of the rollout, s.
     pub wall_s: f64,
+    /// Whether the policy ran averaged with its mirror image (`mirror-average`).
+    pub mirror_averaged: bool,
 }
 
 /// The paper's figures (SPEC §7), printed beside ours.
@@ -283,6 +285,7 @@ pub fn run_eval(
         task,
         episodes: episodes.iter().map(EpisodeRecord::from).collect(),
         wall_s: started.elapsed().as_secs_f64(),
+        mirror_averaged: policy.mirror().is_some(),
     })
 }
 
@@ -333,6 +336,7 @@ impl EvalReport {
         let t = &self.task;
         serde_json::json!({
             "checkpoint": self.options.checkpoint.display().to_string(),
+            "mirror_averaged": self.mirror_averaged,
             "num_envs": self.options.num_envs,
             "seed": self.options.seed,
             "terrain": t.world.terrain.preset.name(),
@@ -361,11 +365,16 @@ impl EvalReport {
         let mut md = String::new();
         md += "# Evaluation report\n\n";
         md += &format!(
-            "Policy `{}`; {} episodes of {} s (seed {}) on the `{}` terrain at {} m/s²; \
+            "Policy `{}`{}; {} episodes of {} s (seed {}) on the `{}` terrain at {} m/s²; \
              policy step {} s; observation noise {}, domain randomisation {}. \
              Errors are read at the last policy step of each episode. \
              The rollout took {:.0} s.\n\n",
             self.options.checkpoint.display(),
+            if self.mirror_averaged {
+                " (averaged with its mirror image)"
+            } else {
+                ""
+            },
             s.episodes,
             t.episode_length,
             self.options.seed,
@@ -618,6 +627,7 @@ mod tests {
                 record(0.30, 40.0, 50, hard),
             ],
             wall_s: 1.0,
+            mirror_averaged: false,
         };
         let s = report.summary();
         assert_eq!(s.episodes, 3);
@@ -634,5 +644,14 @@ mod tests {
         let md = report.markdown();
         assert!(md.contains("| mean EE position error | 12.00 cm | 4.0 cm |"));
         assert!(md.contains("| min_height | hard | 0.250 % | 33.3 % |"));
+        assert!(!md.contains("mirror image") && report.to_json()["mirror_averaged"] == false);
+        let mirrored = EvalReport {
+            mirror_averaged: true,
+            ..report
+        };
+        assert!(mirrored
+            .markdown()
+            .contains("`policy.safetensors` (averaged with its mirror image);"));
+        assert_eq!(mirrored.to_json()["mirror_averaged"], true);
     }
 }

@@ -1,11 +1,12 @@
 //! [`LunarVecEnv`]: the lunar reach [`EnvPool`] behind `cat_rl::VecEnv`.
 
-use cat_rl::env::{ConstraintSpec, EnvMirror, SignedPermutation, StepView, VecEnv};
+use cat_rl::env::{ConstraintSpec, EnvMirror, StepView, VecEnv};
 use lunar_sim::env::{CurriculumState, EnvPool};
 use lunar_sim::task::constraint::{CONSTRAINT_NAMES, HARD, P_RANGE};
-use lunar_sim::task::mirror::Mirror;
 use lunar_sim::task::reward::REWARD_TERMS;
 use lunar_sim::task::{EpisodeInfo, TaskConfig, ACTION_DIM};
+
+use crate::policy_file::task_mirror;
 
 /// The env pool as the trainer sees it.
 pub struct LunarVecEnv {
@@ -65,14 +66,10 @@ impl VecEnv for LunarVecEnv {
 
     /// The task's left–right mirror (`lunar_sim::task::mirror`), for the symmetry loss.
     fn mirror(&self) -> Option<EnvMirror> {
-        let mirror = Mirror::new(&self.config);
-        let map = |(source, sign): (&[usize], &[f32])| SignedPermutation {
-            source: source.to_vec(),
-            sign: sign.to_vec(),
-        };
+        let mirror = task_mirror(&self.config);
         Some(EnvMirror {
-            observation: map(mirror.observation_map()),
-            action: map(mirror.action_map()),
+            observation: mirror.observation,
+            action: mirror.action,
         })
     }
 
@@ -176,6 +173,7 @@ impl VecEnv for LunarVecEnv {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use lunar_sim::task::mirror::Mirror;
 
     #[test]
     fn the_trainer_gets_the_tasks_mirror() {

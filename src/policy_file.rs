@@ -9,9 +9,10 @@
 
 use std::path::Path;
 
+use lunar_sim::task::mirror::Mirror;
 use lunar_sim::task::{TaskConfig, ACTION_DIM};
 use policy::io::SafeTensors;
-use policy::InferencePolicy;
+use policy::{InferencePolicy, PolicyMirror, SignedPermutation};
 
 /// Metadata key holding the task config (TOML) in policy files and checkpoints.
 pub const TASK_CONFIG_KEY: &str = "task_config";
@@ -51,7 +52,8 @@ fn task_config_from(st: &SafeTensors, path: &Path) -> Result<TaskConfig, String>
 }
 
 /// Loads a policy file or checkpoint for inference on batches of up to `max_rows`
-/// observations, with its task config. The shapes must be the lunar task's.
+/// observations, with its task config. The shapes must be the lunar task's, and a mirror
+/// the policy is averaged with ([`mirror_averaged`]) must be the task's.
 pub fn load_lunar_policy(
     path: &Path,
     max_rows: usize,
@@ -61,9 +63,9 @@ pub fn load_lunar_policy(
     }
     let st = SafeTensors::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let task = task_config_from(&st, path)?;
-    let (ac, norm) = policy::io::policy_from_safetensors(&st, None)
+    let policy = InferencePolicy::from_safetensors(&st, max_rows.max(1))
         .map_err(|e| format!("{}: {e}", path.display()))?;
-    let (d, a) = (ac.config().obs_dim, ac.config().action_dim);
+    let (d, a) = (policy.obs_dim(), policy.action_dim());
     let want = task.obs_dim();
     if (d, a) != (want, ACTION_DIM) {
         return Err(format!(
@@ -72,5 +74,61 @@ pub fn load_lunar_policy(
             path.display()
         ));
     }
-    Ok((InferencePolicy::new(ac, norm, max_rows.max(1)), task))
+    if let Some(mirror) = policy.mirror() {
+        if mirror != &task_mirror(&task) {
+            return Err(format!(
+                "{}: its mirror is not its task's left-right mirror",
+                path.display()
+            ));
+        }
+    }
+    Ok((policy, task))
+}
+
+/// The task's left–right mirror ([`lunar_sim::task::mirror::Mirror`]) as the policy crate's
+/// maps.
+pub fn task_mirror(task: &TaskConfig) -> PolicyMirror {
+    let mirror = Mirror::new(task);
+    let map = |(source, sign): (&[usize], &[f32])| SignedPermutation {
+        source: source.to_vec(),
+        sign: sign.to_vec(),
+    };
+    PolicyMirror {
+        observation: map(mirror.observation_map()),
+        action: map(mirror.action_map()),
+    }
+}
+
+/// Writes to `out` the policy of the policy file or checkpoint `input`, averaged with its
+/// mirror image under its task's mirror: ½ (π(o) + M_a π(M_o o)), a policy symmetric by
+/// construction (`policy::mirror`). The result is a policy file (format version 2) with
+/// the input's task config and observation layout, and `mirror_averaged_from` naming the
+/// input; the optimiser and runner state of a checkpoint are left behind. Written
+/// atomically.
+///
+/// Why: the policies trained here lean and fall to one side, and the average of a policy
+/// with its mirror image ended fewer episodes early at no cost in position error
+/// (TRAINING_LOG §30).
+pub fn mirror_averaged(input: &Path, out: &Path) -> Result<(), String> {
+    let (policy, task) = load_lunar_policy(input, 1)?;
+    if policy.mirror().is_some() {
+        return Err(format!(
+            "{} is already averaged with its mirror image",
+            input.display()
+        ));
+    }
+    let st = SafeTensors::read(input).map_err(|e| format!("{}: {e}", input.display()))?;
+    let (ac, norm) = policy::io::policy_from_safetensors(&st, None)
+        .map_err(|e| format!("{}: {e}", input.display()))?;
+    let mut file = policy::io::policy_to_safetensors(&ac, &norm);
+    for key in [TASK_CONFIG_KEY, OBS_LAYOUT_KEY] {
+        if let Some(value) = st.metadata.get(key) {
+            file.metadata.insert(key.into(), value.clone());
+        }
+    }
+    file.metadata
+        .insert("mirror_averaged_from".into(), input.display().to_string());
+    task_mirror(&task).insert_into(&mut file);
+    file.write_atomic(out)
+        .map_err(|e| format!("{}: {e}", out.display()))
 }

@@ -15,7 +15,7 @@
 use std::path::{Path, PathBuf};
 
 use lunar_cat::eval::{run_eval, EvalOptions};
-use lunar_cat::policy_file::load_lunar_policy;
+use lunar_cat::policy_file::{load_lunar_policy, mirror_averaged};
 use lunar_cat::training::{
     iteration_message, plan_message, run_training, TrainOptions, TrainPlan, TrainProgress,
 };
@@ -548,6 +548,13 @@ impl Policy {
         policy_dt(&self.task)
     }
 
+    /// Whether it runs averaged with its left-right mirror image, ½ (π(o) + M_a π(M_o o))
+    /// (a file written by `mirror-average`).
+    #[getter]
+    fn mirror_averaged(&self) -> bool {
+        self.inner.mirror().is_some()
+    }
+
     /// The file it was loaded from.
     #[getter]
     fn path(&self) -> PathBuf {
@@ -708,6 +715,20 @@ fn evaluate<'py>(
     py.import("json")?.call_method1("loads", (json,))
 }
 
+/// Writes to `out` the policy file or checkpoint `policy` averaged with its left-right
+/// mirror image, ½ (π(o) + M_a π(M_o o)) under its task's mirror: a policy symmetric by
+/// construction, as the `mirror-average` binary does. Written atomically; returns `out`.
+#[pyfunction]
+fn mirror_average(py: Python<'_>, policy: PathBuf, out: PathBuf) -> PyResult<PathBuf> {
+    if !policy.exists() {
+        return Err(missing_file("policy file", &policy));
+    }
+    let (input, output) = (policy.clone(), out.clone());
+    py.detach(move || mirror_averaged(&input, &output))
+        .map_err(value_error)?;
+    Ok(out)
+}
+
 /// The independent stepping reference for the tests: builds
 /// `EnvPool::new(config, N, seed)` and steps it with `actions[t]` for every t
 /// in a plain Rust loop (no Python in between). `actions` is float32 (T, N, 18).
@@ -791,6 +812,7 @@ fn _lunar_cat(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Policy>()?;
     m.add_function(wrap_pyfunction!(train, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(mirror_average, m)?)?;
     m.add_function(wrap_pyfunction!(rust_rollout, m)?)?;
     m.add_function(wrap_pyfunction!(preset_names, m)?)?;
     m.add("OBS_DIM", OBS_DIM)?;

@@ -469,6 +469,10 @@ def test_cli_errors(run_dir, tmp_path, capsys):
     assert task != meta["task_config"]
     write_st(twist, tensors, {**meta, "task_config": task})
     _fails(capsys, twist, out, "arm_twist_scale", "EE's velocity")
+    # A policy averaged with its mirror image: two passes of the net, which the graph is not.
+    averaged = tmp_path / "averaged.safetensors"
+    write_st(averaged, tensors, {**meta, "format_version": "2", "mirror_averaged_from": "p.safetensors"})
+    _fails(capsys, averaged, out, "averaged with its mirror image", "export p.safetensors instead")
     # A truncated file.
     cut = tmp_path / "cut.safetensors"
     cut.write_bytes((run_dir / "policy.safetensors").read_bytes()[:-100])

@@ -351,6 +351,39 @@ def test_policy_act_matches_numpy_forward(smoke_run):
         lunar_cat.Policy.load(not_a_policy)
 
 
+def test_mirror_average_runs_the_policy_with_its_mirror_image(smoke_run, tmp_path):
+    out = lunar_cat.mirror_average(smoke_run["policy"], tmp_path / "sym.safetensors")
+    assert out == tmp_path / "sym.safetensors"
+    policy = lunar_cat.Policy.load(out)
+    assert policy.mirror_averaged and not lunar_cat.Policy.load(smoke_run["policy"]).mirror_averaged
+    t, meta = read_safetensors(out)
+    assert meta["format_version"] == "2" and meta["task_config"] == policy.task_config
+    src, sign = t["mirror.observation.source"].astype(int), t["mirror.observation.sign"]
+    asrc, asign = t["mirror.action.source"].astype(int), t["mirror.action.sign"]
+    # A few entries by hand: gravity (x, y, z) -> (x, -y, z); the front legs swap, the hip
+    # abduction negating; the arm's waist (joint 12) negates in place.
+    np.testing.assert_array_equal(src[:3], [0, 1, 2])
+    np.testing.assert_array_equal(sign[:3], [1, -1, 1])
+    np.testing.assert_array_equal(asrc[:6], [3, 4, 5, 0, 1, 2])
+    np.testing.assert_array_equal(asign[:6], [-1, 1, 1, -1, 1, 1])
+    assert (asrc[12], asign[12]) == (12, -1)
+
+    env = lunar_cat.VecEnv(config=policy.task_config, num_envs=8, seed=5)
+    obs, _ = env.reset()
+    direct = numpy_policy(smoke_run["policy"], obs)
+    reflected = numpy_policy(smoke_run["policy"], (obs[:, src] * sign).astype(np.float32))
+    ref = 0.5 * (direct + reflected[:, asrc] * asign)
+    np.testing.assert_allclose(policy.act(obs), ref, atol=1e-5, rtol=0)
+    # Symmetric by construction: the reflected states get the reflected actions.
+    mirrored = policy.act((obs[:, src] * sign).astype(np.float32))
+    np.testing.assert_allclose(mirrored, policy.act(obs)[:, asrc] * asign, atol=1e-5, rtol=0)
+
+    with pytest.raises(ValueError, match="already averaged"):
+        lunar_cat.mirror_average(out, tmp_path / "twice.safetensors")
+    with pytest.raises(FileNotFoundError):
+        lunar_cat.mirror_average(tmp_path / "none.safetensors", tmp_path / "x.safetensors")
+
+
 def test_evaluate_returns_the_report(smoke_run, tmp_path):
     report = lunar_cat.evaluate(smoke_run["policy"], num_envs=4, seed=0, out=tmp_path / "eval")
     for k in ("checkpoint", "num_envs", "seed", "summary", "terrain", "gravity_m_s2", "episodes"):

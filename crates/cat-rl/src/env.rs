@@ -37,43 +37,7 @@ impl ConstraintSpec {
     }
 }
 
-/// A signed permutation of a vector's entries: `out[i] = sign[i] · in[source[i]]`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SignedPermutation {
-    /// Which input entry each output entry takes.
-    pub source: Vec<usize>,
-    /// Its sign, ±1.
-    pub sign: Vec<f32>,
-}
-
-impl SignedPermutation {
-    /// Checks that it maps `len` entries onto `len` entries, each input used once, with
-    /// signs ±1.
-    pub fn validate(&self, len: usize, what: &str) -> Result<(), String> {
-        let mut seen = vec![false; len];
-        let ok = self.source.len() == len
-            && self.sign.len() == len
-            && self.sign.iter().all(|s| *s == 1.0 || *s == -1.0)
-            && self
-                .source
-                .iter()
-                .all(|&i| i < len && !std::mem::replace(&mut seen[i], true));
-        if ok {
-            Ok(())
-        } else {
-            Err(format!(
-                "the {what} mirror is not a signed permutation of {len} entries"
-            ))
-        }
-    }
-
-    /// Writes the permuted `input` into `out` (both as long as the permutation).
-    pub fn apply<T: policy::Real>(&self, input: &[T], out: &mut [T]) {
-        for ((o, &s), &sign) in out.iter_mut().zip(&self.source).zip(&self.sign) {
-            *o = T::from_f64(sign as f64) * input[s];
-        }
-    }
-}
+pub use policy::SignedPermutation;
 
 /// An env's left–right mirror: the reflection of its observations and of its actions, for
 /// the symmetry loss ([`crate::PpoConfig::symmetry_coef`]).

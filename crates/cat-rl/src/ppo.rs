@@ -63,6 +63,13 @@ pub struct PpoConfig {
     /// image swaps the sides' endings (TRAINING_LOG §29); the robot and the task are
     /// left–right symmetric, so the policy should be too.
     pub symmetry_coef: f64,
+    /// Train the actor averaged with its mirror image, μ_s(s) = ½ (μ(s) + M_a μ(M_o s)): the
+    /// rollout acts with μ_s, the loss differentiates through both passes, and the policy
+    /// files carry the mirror, so that `eval` runs what was trained. Symmetric by
+    /// construction, where the symmetry loss only pulls towards it. Why: the average of the
+    /// lunar policy with its mirror image ended a third as many episodes early and came
+    /// 2.8 cm closer than the policy itself (TRAINING_LOG §30).
+    pub mirror_averaged_actor: bool,
 }
 
 impl Default for PpoConfig {
@@ -84,6 +91,7 @@ impl Default for PpoConfig {
             use_clipped_value_loss: true,
             adam: AdamConfig::default(),
             symmetry_coef: 0.0,
+            mirror_averaged_actor: false,
         }
     }
 }
@@ -110,7 +118,7 @@ pub struct MiniBatch<'a, T> {
     /// V_old(s), `rows`.
     pub old_values: &'a [T],
     /// The mirror images M_o s of the observations, normalised, `rows×D`, and M_a, for
-    /// the symmetry loss; `None` without it.
+    /// the symmetry loss or the mirror-averaged actor; `None` without them.
     pub mirrored: Option<(&'a [T], &'a SignedPermutation)>,
 }
 
@@ -187,7 +195,9 @@ impl<T: Real> PpoWorkspace<T> {
 /// ```
 /// Where `max` ties, the gradient follows the unclipped branch (it is the same value there).
 /// With `mb.mirrored` and `cfg.symmetry_coef` > 0 it adds [`symmetry_loss_and_grad`] towards
-/// the target M_a μ(s), taken as a constant.
+/// the target M_a μ(s), taken as a constant. With `mb.mirrored` and
+/// `cfg.mirror_averaged_actor`, μ is the mirror-averaged ½ (μ(s) + M_a μ(M_o s)) throughout,
+/// and the symmetry loss is not added (the average is symmetric already).
 pub fn ppo_loss_and_grad<T: Real>(
     ac: &mut ActorCritic<T>,
     mb: &MiniBatch<'_, T>,
@@ -197,9 +207,19 @@ pub fn ppo_loss_and_grad<T: Real>(
     let rows = mb.rows;
     let a = ac.config().action_dim;
     ac.zero_grads();
+    let averaged = match mb.mirrored {
+        Some(m) if cfg.mirror_averaged_actor => Some(m),
+        _ => None,
+    };
     {
         let mu = ac.actor_forward(mb.obs, rows, &mut ws.ac);
         ws.mu[..rows * a].copy_from_slice(&mu[..rows * a]);
+        if let Some((mirrored_obs, action_mirror)) = averaged {
+            // μ_s = ½ (μ(s) + M_a μ(M_o s)); the actor's activations are now the mirror
+            // pass's, which the backward below takes first.
+            let reflected = ac.actor_forward(mirrored_obs, rows, &mut ws.ac);
+            average_with_mirror(&mut ws.mu[..rows * a], reflected, action_mirror);
+        }
         let v = ac.critic_forward(mb.obs, rows, &mut ws.ac);
         ws.v[..rows].copy_from_slice(&v[..rows]);
     }
@@ -287,13 +307,28 @@ pub fn ppo_loss_and_grad<T: Real>(
             g_ls[d] = ws.d_ls[d] - ecoef;
         }
     }
-    let (d_mu, d_v) = (std::mem::take(&mut ws.d_mu), std::mem::take(&mut ws.d_v));
+    let (mut d_mu, d_v) = (std::mem::take(&mut ws.d_mu), std::mem::take(&mut ws.d_v));
+    if let Some((mirrored_obs, action_mirror)) = averaged {
+        // ∂L/∂μ(M_o s) = ½ M_aᵀ ∂L/∂μ_s and ∂L/∂μ(s) = ½ ∂L/∂μ_s; the plain pass is run
+        // again for its activations.
+        let mut d_reflected = std::mem::take(&mut ws.target);
+        let half = T::from_f64(0.5);
+        for (t, g) in d_reflected.chunks_mut(a).zip(d_mu.chunks(a)).take(rows) {
+            for ((gi, &s), &sign) in g.iter().zip(&action_mirror.source).zip(&action_mirror.sign) {
+                t[s] = half * T::from_f64(sign as f64) * *gi;
+            }
+        }
+        ac.actor_backward(mirrored_obs, rows, &d_reflected[..rows * a], &mut ws.ac);
+        ws.target = d_reflected;
+        d_mu[..rows * a].iter_mut().for_each(|x| *x = half * *x);
+        ac.actor_forward(mb.obs, rows, &mut ws.ac);
+    }
     ac.actor_backward(mb.obs, rows, &d_mu, &mut ws.ac);
     ac.critic_backward(mb.obs, rows, &d_v, &mut ws.ac);
     ws.d_mu = d_mu;
     ws.d_v = d_v;
     let symmetry = match mb.mirrored {
-        Some((mirrored_obs, action_mirror)) if cfg.symmetry_coef > 0.0 => {
+        Some((mirrored_obs, action_mirror)) if cfg.symmetry_coef > 0.0 && averaged.is_none() => {
             let mut target = std::mem::take(&mut ws.target);
             for (t, m) in target.chunks_mut(a).zip(ws.mu.chunks(a)).take(rows) {
                 action_mirror.apply(m, t);
@@ -322,6 +357,26 @@ pub fn ppo_loss_and_grad<T: Real>(
         kl: kl_sum / n,
         clip_fraction: clipped as f64 / n,
         symmetry,
+    }
+}
+
+/// Averages the action means `mu` (`rows×A`) with the reflections of `reflected`, the means
+/// of the mirrored observations: `mu ← ½ (mu + M_a reflected)`, row by row.
+pub fn average_with_mirror<T: Real>(
+    mu: &mut [T],
+    reflected: &[T],
+    action_mirror: &SignedPermutation,
+) {
+    let a = action_mirror.source.len();
+    let half = T::from_f64(0.5);
+    for (m, r) in mu.chunks_mut(a).zip(reflected.chunks(a)) {
+        for ((x, &s), &sign) in m
+            .iter_mut()
+            .zip(&action_mirror.source)
+            .zip(&action_mirror.sign)
+        {
+            *x = half * (*x + T::from_f64(sign as f64) * r[s]);
+        }
     }
 }
 
@@ -414,8 +469,8 @@ impl Ppo {
         }
     }
 
-    /// Turns the symmetry loss's mirror on: M_a, the reflection of one action row. The
-    /// rollout then has to carry the mirrored observations
+    /// Turns the mirror on, for the symmetry loss or the mirror-averaged actor: M_a, the
+    /// reflection of one action row. The rollout then has to carry the mirrored observations
     /// ([`RolloutStorage::obs_mirrored`]).
     pub fn set_action_mirror(&mut self, mirror: SignedPermutation) {
         self.mb_mirrored = vec![0.0; self.mb_obs.len()];
@@ -458,7 +513,7 @@ impl Ppo {
                     self.mb_val[r] = st.values[k];
                 }
                 let mirrored = match &self.action_mirror {
-                    Some(m) if self.cfg.symmetry_coef > 0.0 => {
+                    Some(m) if self.cfg.symmetry_coef > 0.0 || self.cfg.mirror_averaged_actor => {
                         for (r, &k) in idx.iter().enumerate() {
                             self.mb_mirrored[r * d..(r + 1) * d]
                                 .copy_from_slice(&st.obs_mirrored[k * d..(k + 1) * d]);

@@ -4,11 +4,12 @@
 
 use crate::cat::{CatConfig, ConstraintManager, ConstraintStats};
 use crate::env::{SignedPermutation, VecEnv};
-use crate::ppo::{Ppo, PpoConfig};
+use crate::ppo::{average_with_mirror, Ppo, PpoConfig};
 use crate::storage::RolloutStorage;
 use policy::io::{policy_from_safetensors, policy_to_safetensors, FileError, SafeTensors, Tensor};
 use policy::{
-    gaussian_log_prob, ActorCritic, ActorCriticConfig, ActorCriticWorkspace, RunningNorm,
+    gaussian_log_prob, ActorCritic, ActorCriticConfig, ActorCriticWorkspace, PolicyMirror,
+    RunningNorm,
 };
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -209,8 +210,11 @@ pub struct Runner<E: VecEnv> {
     total_env_steps: u64,
     ws: ActorCriticWorkspace<f32>,
     obs_n: Vec<f32>,
-    /// With the symmetry loss: M_o, and a buffer for the mirrored raw observations.
+    /// With the symmetry loss or the mirror-averaged actor: M_o, and a buffer for the
+    /// mirrored raw observations.
     obs_mirror: Option<(SignedPermutation, Vec<f32>)>,
+    /// With the mirror-averaged actor: the maps it acts with, stored in every file written.
+    actor_mirror: Option<PolicyMirror>,
     actions: Vec<f32>,
     delta: Vec<f32>,
     ep_return: Vec<f64>,
@@ -299,20 +303,34 @@ impl<E: VecEnv> Runner<E> {
         if !(symmetry.is_finite() && symmetry >= 0.0) {
             return bad(format!("symmetry_coef {symmetry} must be finite and ≥ 0"));
         }
-        let obs_mirror = if symmetry > 0.0 {
-            let Some(mirror) = env.mirror() else {
-                return bad("symmetry_coef > 0 needs an env with a mirror".into());
+        let averaged = cfg.ppo.mirror_averaged_actor;
+        if averaged && symmetry > 0.0 {
+            return bad(
+                "symmetry_coef > 0 with mirror_averaged_actor: the averaged actor is \
+                 symmetric already; choose one"
+                    .into(),
+            );
+        }
+        let (obs_mirror, actor_mirror) = if symmetry > 0.0 || averaged {
+            let what = if averaged {
+                "mirror_averaged_actor"
+            } else {
+                "symmetry_coef > 0"
             };
-            mirror
-                .observation
-                .validate(d, "observation")
-                .and_then(|_| mirror.action.validate(a, "action"))
-                .map_err(RunnerError::Config)?;
-            ppo.set_action_mirror(mirror.action);
+            let Some(mirror) = env.mirror() else {
+                return bad(format!("{what} needs an env with a mirror"));
+            };
+            let maps = PolicyMirror {
+                observation: mirror.observation,
+                action: mirror.action,
+            };
+            maps.validate(d, a).map_err(RunnerError::Config)?;
+            ppo.set_action_mirror(maps.action.clone());
             storage.obs_mirrored = vec![0.0; b * d];
-            Some((mirror.observation, vec![0.0; n * d]))
+            let buffer = (maps.observation.clone(), vec![0.0; n * d]);
+            (Some(buffer), averaged.then_some(maps))
         } else {
-            None
+            (None, None)
         };
         let mut cat = ConstraintManager::new(specs, cfg.cat.clone());
         cat.set_progress(0, cfg.max_iterations);
@@ -322,6 +340,7 @@ impl<E: VecEnv> Runner<E> {
             norm: RunningNorm::new(d, cfg.obs_clip, 1e-2),
             obs_n: vec![0.0; n * d],
             obs_mirror,
+            actor_mirror,
             actions: vec![0.0; n * a],
             delta: vec![0.0; n],
             ep_return: vec![0.0; n],
@@ -379,7 +398,7 @@ impl<E: VecEnv> Runner<E> {
 
     /// The mirror images of the current observations, normalised with the statistics the
     /// observations were (the normaliser is not updated with them), into the rollout's
-    /// rows `rows` (symmetry loss only).
+    /// rows `rows` (symmetry loss or mirror-averaged actor only).
     fn store_mirrored_obs(&mut self, rows: std::ops::Range<usize>) {
         let Some((mirror, raw)) = &mut self.obs_mirror else {
             return;
@@ -427,6 +446,12 @@ impl<E: VecEnv> Runner<E> {
             self.store_mirrored_obs(rows.clone());
             let mu = self.ac.actor_forward(&self.obs_n, n, &mut self.ws);
             self.storage.mu[rows.start * a..rows.end * a].copy_from_slice(mu);
+            if let Some(maps) = &self.actor_mirror {
+                let mirrored = &self.storage.obs_mirrored[rows.start * d..rows.end * d];
+                let reflected = self.ac.actor_forward(mirrored, n, &mut self.ws);
+                let mu = &mut self.storage.mu[rows.start * a..rows.end * a];
+                average_with_mirror(mu, reflected, &maps.action);
+            }
             let v = self.ac.critic_forward(&self.obs_n, n, &mut self.ws);
             self.storage.values[rows.clone()].copy_from_slice(v);
             let log_std = self.ac.log_std();
@@ -570,6 +595,9 @@ impl<E: VecEnv> Runner<E> {
     fn policy_file(&self) -> SafeTensors {
         let mut st = policy_to_safetensors(&self.ac, &self.norm);
         st.metadata.extend(self.file_metadata.clone());
+        if let Some(maps) = &self.actor_mirror {
+            maps.insert_into(&mut st);
+        }
         st
     }
 

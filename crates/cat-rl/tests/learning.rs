@@ -166,3 +166,80 @@ fn the_symmetry_loss_makes_the_policy_its_own_mirror_image() {
         "{err}"
     );
 }
+
+#[test]
+fn the_mirror_averaged_actor_learns_and_its_policy_file_runs_what_it_trained() {
+    use cat_rl::VecEnv;
+    use policy::{InferencePolicy, PolicyMirror};
+    let mut c = cfg(40, 1);
+    c.ppo.mirror_averaged_actor = true;
+    let env = PointMass::new(64, false);
+    let maps = env.mirror().expect("the point mass has a mirror");
+    let maps = PolicyMirror {
+        observation: maps.observation,
+        action: maps.action,
+    };
+    let mut r = Runner::new(env, c).unwrap();
+    let mut ms = Vec::new();
+    r.train(40, |m| {
+        ms.push(m.clone());
+        true
+    })
+    .unwrap();
+    // As well as the plain actor does in `ppo_solves_point_mass_reaching`.
+    let last = mean_return(&ms[ms.len() - 5..]);
+    let dist = ms.last().unwrap().env_info[0].1;
+    eprintln!("mirror-averaged actor: final return {last:.2}, distance {dist:.3} m");
+    assert!(
+        last > 20.0 && dist < 0.15,
+        "return {last:.2}, distance {dist:.3}"
+    );
+
+    // Its policy file carries the mirror and acts as ½ (μ(s) + M_a μ(M_o s)) on the
+    // normalised observations, as the rollout acted.
+    let path = std::env::temp_dir().join(format!("averaged_actor_{}.st", std::process::id()));
+    r.save_policy(&path).unwrap();
+    let mut deployed = InferencePolicy::load(&path, 16).unwrap();
+    std::fs::remove_file(&path).unwrap();
+    assert_eq!(deployed.mirror(), Some(&maps));
+    let raw: Vec<f32> = (0..16 * 4).map(|i| (i as f32 * 0.71).sin()).collect();
+    let mut reflected_raw = vec![0.0; raw.len()];
+    for (m, o) in reflected_raw.chunks_mut(4).zip(raw.chunks(4)) {
+        maps.observation.apply(o, m);
+    }
+    let mut ws = r.ac.workspace(16);
+    let mut n = vec![0.0; raw.len()];
+    r.norm.normalize(&raw, &mut n);
+    let mut want = r.ac.actor_forward(&n, 16, &mut ws).to_vec();
+    r.norm.normalize(&reflected_raw, &mut n);
+    let reflected = r.ac.actor_forward(&n, 16, &mut ws).to_vec();
+    cat_rl::ppo::average_with_mirror(&mut want, &reflected, &maps.action);
+    for (a, b) in deployed.act(&raw).iter().zip(&want) {
+        assert!((a - b).abs() < 1e-5, "{a} against {b}");
+    }
+
+    // With the weights all but frozen (a learning rate of 1e-12), the rollout's means are the averaged
+    // actor's on the stored observations and their mirror images.
+    let mut c = cfg(1, 2);
+    c.ppo.mirror_averaged_actor = true;
+    c.ppo.schedule = cat_rl::LrSchedule::Fixed;
+    c.ppo.learning_rate = 1e-12;
+    let mut r = Runner::new(PointMass::new(8, false), c).unwrap();
+    r.step_iteration().unwrap();
+    let st = r.storage();
+    let rows = st.batch_size();
+    let mut ws = r.ac.workspace(rows);
+    let mut want = r.ac.actor_forward(&st.obs, rows, &mut ws).to_vec();
+    let reflected = r.ac.actor_forward(&st.obs_mirrored, rows, &mut ws).to_vec();
+    cat_rl::ppo::average_with_mirror(&mut want, &reflected, &maps.action);
+    for (a, b) in st.mu.iter().zip(&want) {
+        assert!((a - b).abs() < 1e-5, "rollout mean {a} against {b}");
+    }
+
+    // With the symmetry loss as well, it is refused.
+    let mut c = cfg(1, 2);
+    c.ppo.mirror_averaged_actor = true;
+    c.ppo.symmetry_coef = 0.1;
+    let err = Runner::new(PointMass::new(8, false), c).err().unwrap();
+    assert!(err.to_string().contains("choose one"), "{err}");
+}

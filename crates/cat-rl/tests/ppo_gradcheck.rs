@@ -280,3 +280,76 @@ fn ppo_loss_with_symmetry_adds_the_pull_towards_the_mirrored_mean() {
         );
     }
 }
+
+#[test]
+fn mirror_averaged_actor_gradient_matches_finite_differences() {
+    let mut rng = ChaCha8Rng::seed_from_u64(15);
+    let (mut ac, b) = make(&mut rng);
+    let b64 = cast::<f64>(&b);
+    let rows = b.rows;
+    let mirrored_obs: Vec<f64> = (0..rows * 4).map(|_| rng.random_range(-1.5..1.5)).collect();
+    // A 3-cycle with a sign: not its own transpose, so the backward's M_aᵀ is exercised.
+    let cycle = SignedPermutation {
+        source: vec![1, 2, 0],
+        sign: vec![1.0, -1.0, 1.0],
+    };
+    let cfg = PpoConfig {
+        entropy_coef: 0.01,
+        mirror_averaged_actor: true,
+        ..PpoConfig::default()
+    };
+    let batch = MiniBatch {
+        mirrored: Some((&mirrored_obs, &cycle)),
+        ..mb(&b64)
+    };
+    let mut ws = PpoWorkspace::new(&ac, rows);
+    let stats = ppo_loss_and_grad(&mut ac, &batch, &cfg, &mut ws);
+    assert!(
+        stats.clip_fraction > 0.0 && stats.clip_fraction < 1.0,
+        "{stats:?}"
+    );
+    assert_eq!(stats.symmetry, 0.0);
+    // Different from the plain actor's loss: the average is in use.
+    let plain = ppo_loss_and_grad(&mut ac, &mb(&b64), &cfg, &mut ws);
+    assert!(
+        (plain.loss - stats.loss).abs() > 1e-3,
+        "{plain:?} {stats:?}"
+    );
+    ppo_loss_and_grad(&mut ac, &batch, &cfg, &mut ws);
+    let g = ac.grads.clone();
+    let h = 1e-6;
+    let mut worst = 0.0f64;
+    for i in 0..ac.params.len() {
+        let p0 = ac.params[i];
+        ac.params[i] = p0 + h;
+        let lp = ppo_loss_and_grad(&mut ac, &batch, &cfg, &mut ws).loss;
+        ac.params[i] = p0 - h;
+        let lm = ppo_loss_and_grad(&mut ac, &batch, &cfg, &mut ws).loss;
+        ac.params[i] = p0;
+        let fd = (lp - lm) / (2.0 * h);
+        worst = worst.max((g[i] - fd).abs() / g[i].abs().max(fd.abs()).max(1e-6));
+    }
+    assert!(worst <= 1e-4, "worst relative error {worst:e}");
+
+    // With the identity for a mirror and the observations as their own images, the average
+    // is the plain actor: same loss, same gradient.
+    let identity = SignedPermutation {
+        source: vec![0, 1, 2],
+        sign: vec![1.0; 3],
+    };
+    let same = ppo_loss_and_grad(
+        &mut ac,
+        &MiniBatch {
+            mirrored: Some((&b64.obs, &identity)),
+            ..mb(&b64)
+        },
+        &cfg,
+        &mut ws,
+    );
+    let g_same = ac.grads.clone();
+    let plain = ppo_loss_and_grad(&mut ac, &mb(&b64), &cfg, &mut ws);
+    assert!((same.loss - plain.loss).abs() < 1e-12);
+    for (a, b) in g_same.iter().zip(&ac.grads) {
+        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{a} against {b}");
+    }
+}

@@ -1,18 +1,32 @@
 //! Deployment path: raw observation(s) in, deterministic action mean out, no allocation.
 
-use crate::io::{load_policy, FileError};
+use crate::io::{policy_from_safetensors, FileError, SafeTensors};
+use crate::mirror::PolicyMirror;
 use crate::mlp::MlpWorkspace;
 use crate::{ActorCritic, RunningNorm};
 use std::path::Path;
 
 /// A frozen policy with its normaliser and preallocated buffers, for evaluation and playback.
-/// Returns the Gaussian mean μ(s) (no sampling), as rsl_rl's `act_inference`.
+/// Returns the Gaussian mean μ(s) (no sampling), as rsl_rl's `act_inference`; with a mirror
+/// ([`InferencePolicy::with_mirror`]), the mean averaged with its mirror image,
+/// ½ (μ(o) + M_a μ(M_o o)).
 #[derive(Clone, Debug)]
 pub struct InferencePolicy {
     ac: ActorCritic<f32>,
     norm: RunningNorm,
     ws: MlpWorkspace<f32>,
     obs_buf: Vec<f32>,
+    mirror: Option<MirrorPass>,
+}
+
+/// The mirror and the buffers of its second pass.
+#[derive(Clone, Debug)]
+struct MirrorPass {
+    maps: PolicyMirror,
+    /// M_o o, raw, `max_rows × obs_dim`.
+    obs: Vec<f32>,
+    /// μ(o) of the first pass, then the averaged actions, `max_rows × action_dim`.
+    actions: Vec<f32>,
 }
 
 impl InferencePolicy {
@@ -30,12 +44,44 @@ impl InferencePolicy {
             norm,
             ws,
             obs_buf,
+            mirror: None,
         }
     }
-    /// Loads a policy file (see [`crate::io`]).
+    /// The policy averaged with its mirror image: `act` then returns
+    /// ½ (μ(o) + M_a μ(M_o o)), two passes of the network. Refuses maps that do not fit the
+    /// network's widths or are not their own inverses.
+    pub fn with_mirror(mut self, maps: PolicyMirror) -> Result<Self, String> {
+        maps.validate(self.obs_dim(), self.action_dim())?;
+        let rows = self.ws.max_rows();
+        self.mirror = Some(MirrorPass {
+            obs: vec![0.0; rows * self.obs_dim()],
+            actions: vec![0.0; rows * self.action_dim()],
+            maps,
+        });
+        Ok(self)
+    }
+    /// The mirror the policy is averaged with, if any.
+    pub fn mirror(&self) -> Option<&PolicyMirror> {
+        self.mirror.as_ref().map(|m| &m.maps)
+    }
+    /// Builds the policy from a policy file's tensors, with its mirror if it holds one.
+    pub fn from_safetensors(st: &SafeTensors, max_rows: usize) -> Result<Self, FileError> {
+        let (ac, norm) = policy_from_safetensors(st, None)?;
+        let (d, a) = (ac.config().obs_dim, ac.config().action_dim);
+        let policy = Self::new(ac, norm, max_rows);
+        match PolicyMirror::from_safetensors(st, d, a)? {
+            Some(maps) => policy.with_mirror(maps).map_err(FileError::Corrupt),
+            None => Ok(policy),
+        }
+    }
+    /// Loads a policy file (see [`crate::io`]), with its mirror if it holds one.
     pub fn load(path: &Path, max_rows: usize) -> Result<Self, FileError> {
-        let (ac, norm) = load_policy(path)?;
-        Ok(Self::new(ac, norm, max_rows))
+        let st = SafeTensors::read(path)?;
+        Self::from_safetensors(&st, max_rows).map_err(|e| match e {
+            FileError::Mismatch(s) => FileError::Mismatch(format!("{}: {s}", path.display())),
+            FileError::Corrupt(s) => FileError::Corrupt(format!("{}: {s}", path.display())),
+            other => other,
+        })
     }
     /// Observation width.
     pub fn obs_dim(&self) -> usize {
@@ -60,8 +106,25 @@ impl InferencePolicy {
         );
         let buf = &mut self.obs_buf[..rows * d];
         self.norm.normalize(obs, buf);
-        self.ac
-            .actor()
-            .forward(self.ac.actor_params(), buf, rows, &mut self.ws)
+        let (actor, params) = (self.ac.actor(), self.ac.actor_params());
+        let Some(m) = &mut self.mirror else {
+            return actor.forward(params, buf, rows, &mut self.ws);
+        };
+        let a = self.ac.config().action_dim;
+        let actions = &mut m.actions[..rows * a];
+        actions.copy_from_slice(actor.forward(params, buf, rows, &mut self.ws));
+        let mirrored = &mut m.obs[..rows * d];
+        for (out, row) in mirrored.chunks_exact_mut(d).zip(obs.chunks_exact(d)) {
+            m.maps.observation.apply(row, out);
+        }
+        self.norm.normalize(mirrored, buf);
+        let reflected = actor.forward(params, buf, rows, &mut self.ws);
+        let map = &m.maps.action;
+        for (out, row) in actions.chunks_exact_mut(a).zip(reflected.chunks_exact(a)) {
+            for ((o, &s), &sign) in out.iter_mut().zip(&map.source).zip(&map.sign) {
+                *o = 0.5 * (*o + sign * row[s]);
+            }
+        }
+        actions
     }
 }

@@ -16,7 +16,10 @@
 //! * `log_std` (F32 `[action_dim]`), the Gaussian's state-independent log standard deviation;
 //! * `obs_norm.mean`, `obs_norm.var` (F64 `[obs_dim]`), `obs_norm.count` (F64 `[1]`);
 //! * metadata `format`, `format_version`, `config` (JSON [`ActorCriticConfig`]),
-//!   `obs_norm` (JSON `{"clip": f32, "eps": f32}`).
+//!   `obs_norm` (JSON `{"clip": f32, "eps": f32}`);
+//! * optionally (version 2) `mirror.{observation,action}.{source,sign}` (F32 `[obs_dim]`,
+//!   `[action_dim]`): the policy is then run averaged with its mirror image
+//!   ([`crate::mirror`]).
 //!
 //! Files are written atomically: a temporary file in the same directory, `fsync`, `rename`,
 //! then `fsync` of the directory, so a crash never leaves a half-written policy behind.
@@ -31,8 +34,12 @@ use std::path::{Path, PathBuf};
 
 /// Value of the `format` metadata key of a policy file.
 pub const POLICY_FORMAT: &str = "lunar_cat.policy";
-/// Version of the policy file layout this crate writes and reads.
-pub const POLICY_FORMAT_VERSION: u32 = 1;
+/// Newest policy file layout this crate reads and writes. Version 2 adds an optional mirror
+/// ([`crate::PolicyMirror`]); a file without one is written as version 1
+/// ([`PLAIN_POLICY_FORMAT_VERSION`]), which every build reads.
+pub const POLICY_FORMAT_VERSION: u32 = 2;
+/// Version of a policy file without a mirror.
+pub const PLAIN_POLICY_FORMAT_VERSION: u32 = 1;
 /// Largest header accepted (guards against reading garbage as a huge length).
 const MAX_HEADER: u64 = 100 << 20;
 
@@ -408,8 +415,10 @@ fn layer_name(prefix: &str, l: usize, what: &str) -> String {
 pub fn policy_to_safetensors(ac: &ActorCritic<f32>, norm: &RunningNorm) -> SafeTensors {
     let mut st = SafeTensors::new();
     st.metadata.insert("format".into(), POLICY_FORMAT.into());
-    st.metadata
-        .insert("format_version".into(), POLICY_FORMAT_VERSION.to_string());
+    st.metadata.insert(
+        "format_version".into(),
+        PLAIN_POLICY_FORMAT_VERSION.to_string(),
+    );
     st.metadata
         .insert("config".into(), serde_json::to_string(ac.config()).unwrap());
     st.metadata.insert(
@@ -445,7 +454,8 @@ pub fn policy_to_safetensors(ac: &ActorCritic<f32>, norm: &RunningNorm) -> SafeT
 }
 
 /// Rebuilds the network and normaliser from a policy file's tensors, checking format, version
-/// and every shape. If `expect` is given, the stored config must equal it.
+/// and every shape. If `expect` is given, the stored config must equal it. A version-2 file's
+/// mirror is not part of the network: [`crate::InferencePolicy::from_safetensors`] reads both.
 pub fn policy_from_safetensors(
     st: &SafeTensors,
     expect: Option<&ActorCriticConfig>,
@@ -457,9 +467,10 @@ pub fn policy_from_safetensors(
         )));
     }
     let ver = st.meta("format_version")?;
-    if ver != POLICY_FORMAT_VERSION.to_string() {
+    if !(PLAIN_POLICY_FORMAT_VERSION..=POLICY_FORMAT_VERSION).any(|v| v.to_string() == ver) {
         return Err(FileError::Mismatch(format!(
-            "format_version {ver} is not supported (this build reads {POLICY_FORMAT_VERSION})"
+            "format_version {ver} is not supported (this build reads \
+             {PLAIN_POLICY_FORMAT_VERSION} to {POLICY_FORMAT_VERSION})"
         )));
     }
     let cfg: ActorCriticConfig = serde_json::from_str(st.meta("config")?)

@@ -7,7 +7,8 @@
 //! * [`RunningNorm`]: running observation normalisation;
 //! * [`Adam`] and [`clip_grad_norm`]: PyTorch semantics;
 //! * [`io`]: the safetensors policy/checkpoint file, readable from Python without Rust;
-//! * [`InferencePolicy`]: single-observation inference in microseconds.
+//! * [`InferencePolicy`]: single-observation inference in microseconds, optionally averaged
+//!   with its mirror image ([`mirror`]).
 //!
 //! Everything numeric is generic over [`Real`] (`f32` for work, `f64` for the gradient-check
 //! reference), so the tests check the very code that trains.
@@ -23,6 +24,7 @@ pub mod gemm;
 pub mod inference;
 pub mod io;
 pub mod layers;
+pub mod mirror;
 pub mod mlp;
 pub mod normalizer;
 pub mod real;
@@ -33,6 +35,7 @@ pub use actor_critic::{
 pub use adam::{clip_grad_norm, Adam, AdamConfig};
 pub use inference::InferencePolicy;
 pub use io::{load_policy, save_policy, FileError, SafeTensors, Tensor};
+pub use mirror::{PolicyMirror, SignedPermutation};
 pub use mlp::{Mlp, MlpWorkspace};
 pub use normalizer::RunningNorm;
 pub use real::Real;

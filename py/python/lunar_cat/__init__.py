@@ -5,6 +5,7 @@
 * :class:`Policy` — ``Policy.load("runs/x/policy.safetensors").act(obs)``: deterministic actions.
 * :func:`train` — the ``train`` binary as a function; returns the last iteration's metrics.
 * :func:`evaluate` — the paper's evaluation protocol; returns the JSON report as a dict.
+* :func:`mirror_average` — a policy file averaged with its left–right mirror image.
 
 Arrays are numpy float32 (actions and observations must be float32 already: other dtypes, wrong
 shapes and NaN/inf raise ``ValueError``); missing files raise ``FileNotFoundError``. Every call
@@ -22,6 +23,7 @@ from ._lunar_cat import (
     VecEnv,
     __version__,
     evaluate,
+    mirror_average,
     preset_names,
     train,
 )
@@ -37,6 +39,7 @@ __all__ = [
     "VecEnv",
     "__version__",
     "evaluate",
+    "mirror_average",
     "preset_names",
     "train",
 ]

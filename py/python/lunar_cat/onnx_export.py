@@ -39,6 +39,8 @@ import numpy as np
 POLICY_FORMAT = "lunar_cat.policy"
 #: Policy file layout version this exporter reads.
 POLICY_FORMAT_VERSION = "1"
+#: A policy file averaged with its mirror image (`mirror-average`): two passes of the network.
+MIRROR_FORMAT_VERSION = "2"
 #: Value of ``format`` in the JSON contract, and its version.
 CONTRACT_FORMAT = "lunar_cat.onnx_contract"
 CONTRACT_FORMAT_VERSION = 1
@@ -246,6 +248,12 @@ class LunarPolicy:
         fmt = md.get("format")
         if fmt != POLICY_FORMAT:
             raise mismatch(f"format metadata is {fmt!r}, expected {POLICY_FORMAT!r}")
+        if md.get("format_version") == MIRROR_FORMAT_VERSION:
+            source = md.get("mirror_averaged_from", "the policy it was averaged from")
+            raise mismatch(
+                f"it runs averaged with its mirror image (format_version {MIRROR_FORMAT_VERSION}), "
+                f"which this exporter does not write; export {source} instead"
+            )
         if md.get("format_version") != POLICY_FORMAT_VERSION:
             raise mismatch(
                 f"format_version {md.get('format_version')!r} is not supported "
