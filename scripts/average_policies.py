@@ -7,7 +7,8 @@ in how many episodes end early (TRAINING_LOG sections 24-26); the average of nea
 (as in stochastic weight averaging) lies in the same basin and smooths that out. The
 actor, critic, log-std and normaliser tensors are averaged element by element (the
 normaliser's statistics barely move between snapshots: their counts are in the tens of
-millions); the optimiser, runner and curriculum state are dropped, as
+millions); a mirror-averaged policy's maps (`mirror.*`) must be the same in every input and
+are kept; the optimiser, runner and curriculum state are dropped, as
 `strip_checkpoint.py` does, so the result loads wherever a policy file does. Metadata is
 the last snapshot's, with `averaged_from` naming the inputs. Every input must hold the
 same tensors with the same shapes, and the same network and observation layout. Written
@@ -27,6 +28,9 @@ from strip_checkpoint import read_safetensors, write_safetensors
 
 AVERAGED_PREFIXES = ("actor.", "critic.", "log_std", "obs_norm.mean", "obs_norm.var")
 KEPT_PREFIXES = ("obs_norm.count", "cat.")
+#: The maps of a policy averaged with its mirror image (format version 2): kept, and the same
+#: in every input, since an average of policies with different mirrors is none of them.
+SAME_PREFIXES = ("mirror.",)
 TYPECODES = {"F32": "f", "F64": "d"}
 SAME_METADATA = ("config", "obs_layout", "obs_norm", "task_config")
 
@@ -45,13 +49,17 @@ def average(out: str, paths: list[str], resumable: bool = False) -> None:
     files = [read_safetensors(p) for p in paths]
     last_header, last_body = files[-1]
     names = sorted(k for k in last_header if k != "__metadata__")
-    for path, (header, _) in zip(paths, files, strict=True):
+    for path, (header, body) in zip(paths, files, strict=True):
         theirs = sorted(k for k in header if k != "__metadata__")
         if theirs != names:
             raise SystemExit(f"{path}: its tensors differ from {paths[-1]}'s")
         for name in names:
             if header[name]["shape"] != last_header[name]["shape"]:
                 raise SystemExit(f"{path}: {name} has shape {header[name]['shape']}")
+            if name.startswith(SAME_PREFIXES) and tensor(header, body, name) != tensor(
+                last_header, last_body, name
+            ):
+                raise SystemExit(f"{path}: its {name} differs from {paths[-1]}'s")
         for key in SAME_METADATA:
             if header["__metadata__"].get(key) != last_header["__metadata__"].get(key):
                 raise SystemExit(f"{path}: its {key} differs from {paths[-1]}'s")
@@ -66,7 +74,7 @@ def average(out: str, paths: list[str], resumable: bool = False) -> None:
                 for i, v in enumerate(tensor(header, body, name)):
                     sums[i] += v
             raw = array(TYPECODES[t["dtype"]], [s / len(files) for s in sums]).tobytes()
-        elif resumable or name.startswith(KEPT_PREFIXES):
+        elif resumable or name.startswith(KEPT_PREFIXES + SAME_PREFIXES):
             start, end = t["data_offsets"]
             raw = last_body[start:end]
         else:

@@ -266,7 +266,26 @@ pub fn run_eval(
     if opts.num_envs == 0 {
         return Err("num_envs must be at least 1".into());
     }
-    let (mut policy, mut task) = load_lunar_policy(&opts.checkpoint, opts.num_envs)?;
+    let (mut policy, task) = load_lunar_policy(&opts.checkpoint, opts.num_envs)?;
+    let mirror_averaged = policy.mirror().is_some();
+    let mut act = |obs: &[f32]| policy.act(obs).to_vec();
+    run_eval_actor(opts, task, &mut act, mirror_averaged, progress)
+}
+
+/// Runs the protocol with any actor (`act`: `num_envs × obs_dim` observations in, actions
+/// out) on `task`, the task of the policy behind it: the episodes are [`run_eval`]'s for the
+/// same options, so that a probe's controller (an ensemble, say) pairs with eval's reports.
+/// `opts.checkpoint` only labels the report.
+pub fn run_eval_actor(
+    opts: &EvalOptions,
+    mut task: TaskConfig,
+    act: &mut dyn FnMut(&[f32]) -> Vec<f32>,
+    mirror_averaged: bool,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<EvalReport, String> {
+    if opts.num_envs == 0 {
+        return Err("num_envs must be at least 1".into());
+    }
     override_world(&mut task, opts.terrain.as_deref(), opts.gravity.as_deref())?;
     // The protocol samples the full target range, one target per episode, whatever
     // curriculum or resampling trained the policy.
@@ -275,17 +294,13 @@ pub fn run_eval(
     let started = Instant::now();
     let mut pool = EnvPool::new(task.clone(), opts.num_envs, opts.seed)?;
     let total = task.episode_steps();
-    let episodes = pool.first_episodes(
-        total + 1,
-        |obs| policy.act(obs).to_vec(),
-        |step| progress(step.min(total), total),
-    )?;
+    let episodes = pool.first_episodes(total + 1, act, |step| progress(step.min(total), total))?;
     Ok(EvalReport {
         options: opts.clone(),
         task,
         episodes: episodes.iter().map(EpisodeRecord::from).collect(),
         wall_s: started.elapsed().as_secs_f64(),
-        mirror_averaged: policy.mirror().is_some(),
+        mirror_averaged,
     })
 }
 

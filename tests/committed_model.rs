@@ -1,12 +1,12 @@
 //! The committed lunar policies load, and a 64-episode evaluation of each reproduces
 //! its committed 4096-episode report within statistical tolerance: the first full run
-//! (`models/lunar-cpu/`) and the closest to the targets so far
-//! (`models/experiments/arm-servo-pf-goal-avg/`, TRAINING_LOG §28). The full
-//! evaluations stay out of CI.
+//! (`models/lunar-cpu/`) and the closest to the targets so far, a policy averaged
+//! with its mirror image (`models/experiments/arm-servo-pf-fine-mirror/`, TRAINING_LOG
+//! §30). The full evaluations stay out of CI.
 
 use std::path::{Path, PathBuf};
 
-use lunar_cat::eval::{run_eval, EvalOptions};
+use lunar_cat::eval::{run_eval, EvalOptions, EvalReport};
 
 fn model_dir(relative: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)
@@ -27,13 +27,17 @@ fn committed_model_reproduces_its_report() {
 
 #[test]
 fn closest_model_reproduces_its_report() {
-    let dir = model_dir("models/experiments/arm-servo-pf-goal-avg");
-    reproduces_its_report(&dir.join("policy.safetensors"), &dir.join("eval-4096"));
+    let dir = model_dir("models/experiments/arm-servo-pf-fine-mirror");
+    let report = reproduces_its_report(&dir.join("policy.safetensors"), &dir.join("eval-4096"));
+    assert!(
+        report.mirror_averaged,
+        "it runs averaged with its mirror image"
+    );
 }
 
 /// A 64-episode evaluation of `policy` matches the first 64 episodes of the full
-/// evaluation in `report_dir` (its `report.json`).
-fn reproduces_its_report(policy: &Path, report_dir: &Path) {
+/// evaluation in `report_dir` (its `report.json`); returns the 64-episode report.
+fn reproduces_its_report(policy: &Path, report_dir: &Path) -> EvalReport {
     let committed: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(report_dir.join("report.json")).expect("committed report.json"),
     )
@@ -105,4 +109,5 @@ fn reproduces_its_report(policy: &Path, report_dir: &Path) {
             "constraint {k}: violated fraction {got:.5} against the committed {m:.5} ± {tol:.5}"
         );
     }
+    report
 }

@@ -200,6 +200,45 @@ def test_average_policies_by_hand(tmp_path):
     assert r.returncode != 0 and "differ" in r.stderr and not out2.exists()
 
 
+def test_average_policies_keeps_the_mirror_of_mirror_averaged_policies(tmp_path):
+    meta = {"config": "net", "obs_layout": "layout", "obs_norm": "{}", "task_config": "task"}
+    meta["format_version"] = "2"
+
+    def snapshot(name, w, sign):
+        return write_safetensors(
+            tmp_path / name,
+            {
+                "actor.0.weight": ("F32", [2], w),
+                "mirror.action.source": ("F32", [2], [1.0, 0.0]),
+                "mirror.action.sign": ("F32", [2], sign),
+            },
+            meta,
+        )
+
+    a = snapshot("a", [1.0, 2.0], [1.0, 1.0])
+    b = snapshot("b", [3.0, 4.0], [1.0, 1.0])
+    out = tmp_path / "avg.safetensors"
+    r = subprocess.run(
+        [sys.executable, str(SCRIPTS / "average_policies.py"), str(out), str(a), str(b)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    metadata, tensors = read_safetensors(out)
+    assert tensors["actor.0.weight"] == [2.0, 3.0]
+    assert tensors["mirror.action.source"] == [1.0, 0.0] and tensors["mirror.action.sign"] == [1.0, 1.0]
+    assert metadata["format_version"] == "2"
+    # Policies averaged with different mirrors are refused.
+    c = snapshot("c", [3.0, 4.0], [-1.0, -1.0])
+    out2 = tmp_path / "avg2.safetensors"
+    r = subprocess.run(
+        [sys.executable, str(SCRIPTS / "average_policies.py"), str(out2), str(a), str(c)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode != 0 and "mirror.action.sign differs" in r.stderr and not out2.exists()
+
+
 def test_orientation_by_turn_bands_and_shares_by_hand(tmp_path):
     # (bearing °, turn °, distance m, position error m, orientation error °)
     rows = [
