@@ -37,6 +37,8 @@ fn main() {
         }
         policies.push(policy);
     }
+    // Symmetric if every member is (a file averaged with its mirror image).
+    let mirror_averaged = policies.iter().all(|p| p.mirror().is_some());
     let inv_k = 1.0 / policies.len() as f32;
     let mut act = |obs: &[f32]| -> Vec<f32> {
         let mut sum = policies[0].act(obs).to_vec();
@@ -59,7 +61,7 @@ fn main() {
         &opts,
         task.expect("a task"),
         &mut act,
-        false,
+        mirror_averaged,
         &mut |_, _| {},
     )
     .unwrap_or_else(|e| panic!("{e}"));

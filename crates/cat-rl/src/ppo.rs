@@ -7,8 +7,8 @@
 use crate::env::SignedPermutation;
 use crate::storage::RolloutStorage;
 use policy::{
-    clip_grad_norm, gaussian_entropy, gaussian_log_prob, ActorCritic, ActorCriticWorkspace, Adam,
-    AdamConfig, Real,
+    average_with_mirror, clip_grad_norm, gaussian_entropy, gaussian_log_prob, ActorCritic,
+    ActorCriticWorkspace, Adam, AdamConfig, Real,
 };
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -314,9 +314,7 @@ pub fn ppo_loss_and_grad<T: Real>(
         let mut d_reflected = std::mem::take(&mut ws.target);
         let half = T::from_f64(0.5);
         for (t, g) in d_reflected.chunks_mut(a).zip(d_mu.chunks(a)).take(rows) {
-            for ((gi, &s), &sign) in g.iter().zip(&action_mirror.source).zip(&action_mirror.sign) {
-                t[s] = half * T::from_f64(sign as f64) * *gi;
-            }
+            action_mirror.apply_transposed(g, half, t);
         }
         ac.actor_backward(mirrored_obs, rows, &d_reflected[..rows * a], &mut ws.ac);
         ws.target = d_reflected;
@@ -357,26 +355,6 @@ pub fn ppo_loss_and_grad<T: Real>(
         kl: kl_sum / n,
         clip_fraction: clipped as f64 / n,
         symmetry,
-    }
-}
-
-/// Averages the action means `mu` (`rows×A`) with the reflections of `reflected`, the means
-/// of the mirrored observations: `mu ← ½ (mu + M_a reflected)`, row by row.
-pub fn average_with_mirror<T: Real>(
-    mu: &mut [T],
-    reflected: &[T],
-    action_mirror: &SignedPermutation,
-) {
-    let a = action_mirror.source.len();
-    let half = T::from_f64(0.5);
-    for (m, r) in mu.chunks_mut(a).zip(reflected.chunks(a)) {
-        for ((x, &s), &sign) in m
-            .iter_mut()
-            .zip(&action_mirror.source)
-            .zip(&action_mirror.sign)
-        {
-            *x = half * (*x + T::from_f64(sign as f64) * r[s]);
-        }
     }
 }
 

@@ -4,12 +4,12 @@
 
 use crate::cat::{CatConfig, ConstraintManager, ConstraintStats};
 use crate::env::{SignedPermutation, VecEnv};
-use crate::ppo::{average_with_mirror, Ppo, PpoConfig};
+use crate::ppo::{Ppo, PpoConfig};
 use crate::storage::RolloutStorage;
 use policy::io::{policy_from_safetensors, policy_to_safetensors, FileError, SafeTensors, Tensor};
 use policy::{
-    gaussian_log_prob, ActorCritic, ActorCriticConfig, ActorCriticWorkspace, PolicyMirror,
-    RunningNorm,
+    average_with_mirror, gaussian_log_prob, ActorCritic, ActorCriticConfig, ActorCriticWorkspace,
+    PolicyMirror, RunningNorm,
 };
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -213,7 +213,7 @@ fn the_mirror_averaged_actor_learns_and_its_policy_file_runs_what_it_trained() {
     let mut want = r.ac.actor_forward(&n, 16, &mut ws).to_vec();
     r.norm.normalize(&reflected_raw, &mut n);
     let reflected = r.ac.actor_forward(&n, 16, &mut ws).to_vec();
-    cat_rl::ppo::average_with_mirror(&mut want, &reflected, &maps.action);
+    policy::average_with_mirror(&mut want, &reflected, &maps.action);
     for (a, b) in deployed.act(&raw).iter().zip(&want) {
         assert!((a - b).abs() < 1e-5, "{a} against {b}");
     }
@@ -231,7 +231,7 @@ fn the_mirror_averaged_actor_learns_and_its_policy_file_runs_what_it_trained() {
     let mut ws = r.ac.workspace(rows);
     let mut want = r.ac.actor_forward(&st.obs, rows, &mut ws).to_vec();
     let reflected = r.ac.actor_forward(&st.obs_mirrored, rows, &mut ws).to_vec();
-    cat_rl::ppo::average_with_mirror(&mut want, &reflected, &maps.action);
+    policy::average_with_mirror(&mut want, &reflected, &maps.action);
     for (a, b) in st.mu.iter().zip(&want) {
         assert!((a - b).abs() < 1e-5, "rollout mean {a} against {b}");
     }

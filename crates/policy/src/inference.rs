@@ -1,7 +1,7 @@
 //! Deployment path: raw observation(s) in, deterministic action mean out, no allocation.
 
 use crate::io::{policy_from_safetensors, FileError, SafeTensors};
-use crate::mirror::PolicyMirror;
+use crate::mirror::{average_with_mirror, PolicyMirror};
 use crate::mlp::MlpWorkspace;
 use crate::{ActorCritic, RunningNorm};
 use std::path::Path;
@@ -119,12 +119,7 @@ impl InferencePolicy {
         }
         self.norm.normalize(mirrored, buf);
         let reflected = actor.forward(params, buf, rows, &mut self.ws);
-        let map = &m.maps.action;
-        for (out, row) in actions.chunks_exact_mut(a).zip(reflected.chunks_exact(a)) {
-            for ((o, &s), &sign) in out.iter_mut().zip(&map.source).zip(&map.sign) {
-                *o = 0.5 * (*o + sign * row[s]);
-            }
-        }
+        average_with_mirror(actions, reflected, &m.maps.action);
         actions
     }
 }

@@ -35,7 +35,7 @@ pub use actor_critic::{
 pub use adam::{clip_grad_norm, Adam, AdamConfig};
 pub use inference::InferencePolicy;
 pub use io::{load_policy, save_policy, FileError, SafeTensors, Tensor};
-pub use mirror::{PolicyMirror, SignedPermutation};
+pub use mirror::{average_with_mirror, PolicyMirror, SignedPermutation};
 pub use mlp::{Mlp, MlpWorkspace};
 pub use normalizer::RunningNorm;
 pub use real::Real;

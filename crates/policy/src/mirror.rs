@@ -53,6 +53,34 @@ impl SignedPermutation {
             *o = T::from_f64(sign as f64) * input[s];
         }
     }
+
+    /// Writes `scale · Mᵀ input` into `out`: the map's transpose, which takes a gradient
+    /// with respect to the permuted vector back to the input's entries.
+    pub fn apply_transposed<T: crate::Real>(&self, input: &[T], scale: T, out: &mut [T]) {
+        for ((x, &s), &sign) in input.iter().zip(&self.source).zip(&self.sign) {
+            out[s] = scale * T::from_f64(sign as f64) * *x;
+        }
+    }
+}
+
+/// Averages the action means `mu` (`rows × A`) with the reflections of `reflected`, the
+/// means of the mirrored observations: `mu ← ½ (mu + M_a reflected)`, row by row.
+pub fn average_with_mirror<T: crate::Real>(
+    mu: &mut [T],
+    reflected: &[T],
+    action_mirror: &SignedPermutation,
+) {
+    let a = action_mirror.source.len();
+    let half = T::from_f64(0.5);
+    for (m, r) in mu.chunks_mut(a).zip(reflected.chunks(a)) {
+        for ((x, &s), &sign) in m
+            .iter_mut()
+            .zip(&action_mirror.source)
+            .zip(&action_mirror.sign)
+        {
+            *x = half * (*x + T::from_f64(sign as f64) * r[s]);
+        }
+    }
 }
 
 /// The reflections a mirror-averaged policy applies: to one raw observation row (before

@@ -175,3 +175,27 @@ fn bad_mirrors_are_refused() {
     future.metadata.insert("format_version".into(), "3".into());
     assert!(refused(&future).to_string().contains("format_version 3"));
 }
+
+#[test]
+fn the_transpose_undoes_the_map() {
+    // A signed permutation is orthogonal: Mᵀ M x = x, also for a 3-cycle, which is not its own
+    // transpose; and ⟨M x, y⟩ = ⟨x, Mᵀ y⟩ by hand for x = (1, 2, 3), y = (4, 5, 6).
+    let cycle = SignedPermutation {
+        source: vec![1, 2, 0],
+        sign: vec![1.0, -1.0, 1.0],
+    };
+    let x = [1.0f64, 2.0, 3.0];
+    let mut mx = [0.0; 3];
+    cycle.apply(&x, &mut mx);
+    assert_eq!(mx, [2.0, -3.0, 1.0]);
+    let mut back = [0.0; 3];
+    cycle.apply_transposed(&mx, 1.0, &mut back);
+    assert_eq!(back, x);
+    let y = [4.0, 5.0, 6.0];
+    let mut mty = [0.0; 3];
+    cycle.apply_transposed(&y, 2.0, &mut mty);
+    // Mᵀ y = (6, 4, −5); scaled by 2.
+    assert_eq!(mty, [12.0, 8.0, -10.0]);
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+    assert_eq!(2.0 * dot(&mx, &y), dot(&x, &mty));
+}
