@@ -68,7 +68,8 @@ pub struct PpoConfig {
     /// files carry the mirror, so that `eval` runs what was trained. Symmetric by
     /// construction, where the symmetry loss only pulls towards it. Why: the average of the
     /// lunar policy with its mirror image ended a third as many episodes early and came
-    /// 2.8 cm closer than the policy itself (TRAINING_LOG §30).
+    /// 2.8 cm closer than the policy itself (TRAINING_LOG §30). Trained on from there, the two
+    /// passes grew apart and the policy fell more (§30), so it is off by default.
     pub mirror_averaged_actor: bool,
 }
 
