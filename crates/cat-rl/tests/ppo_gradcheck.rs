@@ -118,6 +118,38 @@ fn cast<T: policy::Real>(b: &Batch) -> BatchT<T> {
     }
 }
 
+/// The worst relative error, over every parameter, between `g` and the central finite
+/// difference (h = 1e-6) of `loss`.
+fn worst_fd_error(
+    ac: &mut ActorCritic<f64>,
+    g: &[f64],
+    mut loss: impl FnMut(&mut ActorCritic<f64>) -> f64,
+) -> f64 {
+    let h = 1e-6;
+    let mut worst = 0.0f64;
+    for i in 0..ac.params.len() {
+        let p0 = ac.params[i];
+        ac.params[i] = p0 + h;
+        let lp = loss(ac);
+        ac.params[i] = p0 - h;
+        let lm = loss(ac);
+        ac.params[i] = p0;
+        let fd = (lp - lm) / (2.0 * h);
+        worst = worst.max((g[i] - fd).abs() / g[i].abs().max(fd.abs()).max(1e-6));
+    }
+    worst
+}
+
+/// A batch for the mirror tests, with observations to use as its mirror images.
+fn make_with_mirrored(seed: u64) -> (ActorCritic<f64>, BatchT<f64>, Vec<f64>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let (ac, b) = make(&mut rng);
+    let mirrored_obs = (0..b.rows * 4)
+        .map(|_| rng.random_range(-1.5..1.5))
+        .collect();
+    (ac, cast::<f64>(&b), mirrored_obs)
+}
+
 #[test]
 fn ppo_loss_gradient_matches_finite_differences() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
@@ -134,20 +166,11 @@ fn ppo_loss_gradient_matches_finite_differences() {
         "both surrogate branches exercised: {stats:?}"
     );
     let g = ac.grads.clone();
-    let h = 1e-6;
-    let mut worst = 0.0f64;
-    for i in 0..ac.params.len() {
-        let p0 = ac.params[i];
-        ac.params[i] = p0 + h;
-        let lp = ppo_loss_and_grad(&mut ac, &mb(&b64), &cfg, &mut ws).loss;
-        ac.params[i] = p0 - h;
-        let lm = ppo_loss_and_grad(&mut ac, &mb(&b64), &cfg, &mut ws).loss;
-        ac.params[i] = p0;
-        let fd = (lp - lm) / (2.0 * h);
-        let e = (g[i] - fd).abs() / g[i].abs().max(fd.abs()).max(1e-6);
-        worst = worst.max(e);
-    }
+    let worst = worst_fd_error(&mut ac, &g, |ac| {
+        ppo_loss_and_grad(ac, &mb(&b64), &cfg, &mut ws).loss
+    });
     assert!(worst <= 1e-4, "worst relative error {worst:e}");
+    let h = 1e-6;
     // Also the unclipped value loss variant.
     let cfg2 = PpoConfig {
         use_clipped_value_loss: false,
@@ -239,11 +262,8 @@ fn symmetry_loss_gradient_matches_finite_differences() {
 
 #[test]
 fn ppo_loss_with_symmetry_adds_the_pull_towards_the_mirrored_mean() {
-    let mut rng = ChaCha8Rng::seed_from_u64(14);
-    let (mut ac, b) = make(&mut rng);
-    let b64 = cast::<f64>(&b);
-    let rows = b.rows;
-    let mirrored_obs: Vec<f64> = (0..rows * 4).map(|_| rng.random_range(-1.5..1.5)).collect();
+    let (mut ac, b64, mirrored_obs) = make_with_mirrored(14);
+    let rows = b64.rows;
     let mirror = action_mirror();
     let cfg = PpoConfig {
         symmetry_coef: 0.3,
@@ -283,11 +303,8 @@ fn ppo_loss_with_symmetry_adds_the_pull_towards_the_mirrored_mean() {
 
 #[test]
 fn mirror_averaged_actor_gradient_matches_finite_differences() {
-    let mut rng = ChaCha8Rng::seed_from_u64(15);
-    let (mut ac, b) = make(&mut rng);
-    let b64 = cast::<f64>(&b);
-    let rows = b.rows;
-    let mirrored_obs: Vec<f64> = (0..rows * 4).map(|_| rng.random_range(-1.5..1.5)).collect();
+    let (mut ac, b64, mirrored_obs) = make_with_mirrored(15);
+    let rows = b64.rows;
     // A 3-cycle with a sign: not its own transpose, so the backward's M_aᵀ is exercised.
     let cycle = SignedPermutation {
         source: vec![1, 2, 0],
@@ -317,18 +334,9 @@ fn mirror_averaged_actor_gradient_matches_finite_differences() {
     );
     ppo_loss_and_grad(&mut ac, &batch, &cfg, &mut ws);
     let g = ac.grads.clone();
-    let h = 1e-6;
-    let mut worst = 0.0f64;
-    for i in 0..ac.params.len() {
-        let p0 = ac.params[i];
-        ac.params[i] = p0 + h;
-        let lp = ppo_loss_and_grad(&mut ac, &batch, &cfg, &mut ws).loss;
-        ac.params[i] = p0 - h;
-        let lm = ppo_loss_and_grad(&mut ac, &batch, &cfg, &mut ws).loss;
-        ac.params[i] = p0;
-        let fd = (lp - lm) / (2.0 * h);
-        worst = worst.max((g[i] - fd).abs() / g[i].abs().max(fd.abs()).max(1e-6));
-    }
+    let worst = worst_fd_error(&mut ac, &g, |ac| {
+        ppo_loss_and_grad(ac, &batch, &cfg, &mut ws).loss
+    });
     assert!(worst <= 1e-4, "worst relative error {worst:e}");
 
     // With the identity for a mirror and the observations as their own images, the average
