@@ -58,12 +58,24 @@ pub fn load_lunar_policy(
     path: &Path,
     max_rows: usize,
 ) -> Result<(InferencePolicy, TaskConfig), String> {
+    lunar_policy_from(&read_policy_file(path)?, path, max_rows)
+}
+
+fn read_policy_file(path: &Path) -> Result<SafeTensors, String> {
     if !path.exists() {
         return Err(format!("no policy file at {}", path.display()));
     }
-    let st = SafeTensors::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let task = task_config_from(&st, path)?;
-    let policy = InferencePolicy::from_safetensors(&st, max_rows.max(1))
+    SafeTensors::read(path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// [`load_lunar_policy`] on a file already read from `path`.
+fn lunar_policy_from(
+    st: &SafeTensors,
+    path: &Path,
+    max_rows: usize,
+) -> Result<(InferencePolicy, TaskConfig), String> {
+    let task = task_config_from(st, path)?;
+    let policy = InferencePolicy::from_safetensors(st, max_rows.max(1))
         .map_err(|e| format!("{}: {e}", path.display()))?;
     let (d, a) = (policy.obs_dim(), policy.action_dim());
     let want = task.obs_dim();
@@ -110,17 +122,16 @@ pub fn task_mirror(task: &TaskConfig) -> PolicyMirror {
 /// with its mirror image ended fewer episodes early at no cost in position error
 /// (TRAINING_LOG §30).
 pub fn mirror_averaged(input: &Path, out: &Path) -> Result<(), String> {
-    let (policy, task) = load_lunar_policy(input, 1)?;
+    let st = read_policy_file(input)?;
+    let (policy, task) = lunar_policy_from(&st, input, 1)?;
     if policy.mirror().is_some() {
         return Err(format!(
             "{} is already averaged with its mirror image",
             input.display()
         ));
     }
-    let st = SafeTensors::read(input).map_err(|e| format!("{}: {e}", input.display()))?;
-    let (ac, norm) = policy::io::policy_from_safetensors(&st, None)
-        .map_err(|e| format!("{}: {e}", input.display()))?;
-    let mut file = policy::io::policy_to_safetensors(&ac, &norm);
+    let (ac, norm) = policy.network();
+    let mut file = policy::io::policy_to_safetensors(ac, norm);
     for key in [TASK_CONFIG_KEY, OBS_LAYOUT_KEY] {
         if let Some(value) = st.metadata.get(key) {
             file.metadata.insert(key.into(), value.clone());

@@ -148,6 +148,9 @@ pub struct LossStats {
 pub struct PpoWorkspace<T> {
     /// Network activations.
     pub ac: ActorCriticWorkspace<T>,
+    /// The actor's activations on the mirrored observations (mirror-averaged actor), kept
+    /// beside the plain pass's so that neither is computed twice.
+    mirror_ac: ActorCriticWorkspace<T>,
     mu: Vec<T>,
     v: Vec<T>,
     d_mu: Vec<T>,
@@ -170,6 +173,7 @@ impl<T: Real> PpoWorkspace<T> {
         let a = ac.config().action_dim;
         PpoWorkspace {
             ac: ac.workspace(max_rows),
+            mirror_ac: ac.workspace(max_rows),
             mu: vec![T::ZERO; max_rows * a],
             v: vec![T::ZERO; max_rows],
             d_mu: vec![T::ZERO; max_rows * a],
@@ -216,9 +220,8 @@ pub fn ppo_loss_and_grad<T: Real>(
         let mu = ac.actor_forward(mb.obs, rows, &mut ws.ac);
         ws.mu[..rows * a].copy_from_slice(&mu[..rows * a]);
         if let Some((mirrored_obs, action_mirror)) = averaged {
-            // μ_s = ½ (μ(s) + M_a μ(M_o s)); the actor's activations are now the mirror
-            // pass's, which the backward below takes first.
-            let reflected = ac.actor_forward(mirrored_obs, rows, &mut ws.ac);
+            // μ_s = ½ (μ(s) + M_a μ(M_o s)).
+            let reflected = ac.actor_forward(mirrored_obs, rows, &mut ws.mirror_ac);
             average_with_mirror(&mut ws.mu[..rows * a], reflected, action_mirror);
         }
         let v = ac.critic_forward(mb.obs, rows, &mut ws.ac);
@@ -310,17 +313,20 @@ pub fn ppo_loss_and_grad<T: Real>(
     }
     let (mut d_mu, d_v) = (std::mem::take(&mut ws.d_mu), std::mem::take(&mut ws.d_v));
     if let Some((mirrored_obs, action_mirror)) = averaged {
-        // ∂L/∂μ(M_o s) = ½ M_aᵀ ∂L/∂μ_s and ∂L/∂μ(s) = ½ ∂L/∂μ_s; the plain pass is run
-        // again for its activations.
+        // ∂L/∂μ(M_o s) = ½ M_aᵀ ∂L/∂μ_s and ∂L/∂μ(s) = ½ ∂L/∂μ_s.
         let mut d_reflected = std::mem::take(&mut ws.target);
         let half = T::from_f64(0.5);
         for (t, g) in d_reflected.chunks_mut(a).zip(d_mu.chunks(a)).take(rows) {
             action_mirror.apply_transposed(g, half, t);
         }
-        ac.actor_backward(mirrored_obs, rows, &d_reflected[..rows * a], &mut ws.ac);
+        ac.actor_backward(
+            mirrored_obs,
+            rows,
+            &d_reflected[..rows * a],
+            &mut ws.mirror_ac,
+        );
         ws.target = d_reflected;
         d_mu[..rows * a].iter_mut().for_each(|x| *x = half * *x);
-        ac.actor_forward(mb.obs, rows, &mut ws.ac);
     }
     ac.actor_backward(mb.obs, rows, &d_mu, &mut ws.ac);
     ac.critic_backward(mb.obs, rows, &d_v, &mut ws.ac);

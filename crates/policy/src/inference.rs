@@ -77,11 +77,11 @@ impl InferencePolicy {
     /// Loads a policy file (see [`crate::io`]), with its mirror if it holds one.
     pub fn load(path: &Path, max_rows: usize) -> Result<Self, FileError> {
         let st = SafeTensors::read(path)?;
-        Self::from_safetensors(&st, max_rows).map_err(|e| match e {
-            FileError::Mismatch(s) => FileError::Mismatch(format!("{}: {s}", path.display())),
-            FileError::Corrupt(s) => FileError::Corrupt(format!("{}: {s}", path.display())),
-            other => other,
-        })
+        Self::from_safetensors(&st, max_rows).map_err(|e| e.at(path))
+    }
+    /// The network and normaliser it runs (without the mirror), to write them elsewhere.
+    pub fn network(&self) -> (&ActorCritic<f32>, &RunningNorm) {
+        (&self.ac, &self.norm)
     }
     /// Observation width.
     pub fn obs_dim(&self) -> usize {

@@ -60,6 +60,17 @@ pub enum FileError {
     Mismatch(String),
 }
 
+impl FileError {
+    /// The same error with `path` in front of its message (I/O errors name theirs already).
+    pub fn at(self, path: &Path) -> Self {
+        match self {
+            FileError::Mismatch(s) => FileError::Mismatch(format!("{}: {s}", path.display())),
+            FileError::Corrupt(s) => FileError::Corrupt(format!("{}: {s}", path.display())),
+            other => other,
+        }
+    }
+}
+
 impl fmt::Display for FileError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -305,10 +316,7 @@ impl SafeTensors {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::from_bytes(&bytes).map_err(|e| match e {
-            FileError::Corrupt(s) => FileError::Corrupt(format!("{}: {s}", path.display())),
-            other => other,
-        })
+        Self::from_bytes(&bytes).map_err(|e| e.at(path))
     }
 
     /// Fetches a tensor of the given dtype, checking the shape if `shape` is given.
@@ -535,9 +543,5 @@ pub fn save_policy(
 /// Loads a policy file (any valid network shape).
 pub fn load_policy(path: &Path) -> Result<(ActorCritic<f32>, RunningNorm), FileError> {
     let st = SafeTensors::read(path)?;
-    policy_from_safetensors(&st, None).map_err(|e| match e {
-        FileError::Mismatch(s) => FileError::Mismatch(format!("{}: {s}", path.display())),
-        FileError::Corrupt(s) => FileError::Corrupt(format!("{}: {s}", path.display())),
-        other => other,
-    })
+    policy_from_safetensors(&st, None).map_err(|e| e.at(path))
 }
