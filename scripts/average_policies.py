@@ -1,6 +1,7 @@
 """Average the policies of several snapshots of one run into one policy file.
 
     python3 scripts/average_policies.py [--resumable] OUT CHECKPOINT...
+    python3 scripts/average_policies.py --state-from STATE [--iteration N] OUT POLICY...
 
 Why: within a run, snapshots 200 iterations apart differ in mean error by up to 5 cm, mostly
 in how many episodes end early (TRAINING_LOG sections 24-26); the average of nearby weights
@@ -18,6 +19,15 @@ With `--resumable`, the last snapshot's other tensors (the optimiser's moments, 
 and the env's state) are kept too, so that `train --resume` goes on from the average with
 them, at the last snapshot's iteration. Why: the average was the closest policy, and a run
 resumed from it can only start from a checkpoint (TRAINING_LOG section 29).
+
+With `--state-from STATE`, the training state (the optimiser's moments, the runner's, the
+env's and CaT's tensors, and the checkpoint's metadata) is STATE's instead, a checkpoint of
+the same network and observation layout, and one POLICY is enough. `--iteration N` sets the
+iteration the run goes on from (and its sample count, in proportion). Why: the snapshots an
+average was made from are not committed, only the average (a policy file); this makes a
+committed policy resumable from a committed checkpoint of the run it came from (TRAINING_LOG
+section 31). Adam's moments are then another policy's; they are averages of recent
+gradients, and 20 steps an iteration renew them within a few hundred steps (β₂ = 0.999).
 """
 
 import json
@@ -33,6 +43,10 @@ KEPT_PREFIXES = ("obs_norm.count", "cat.")
 SAME_PREFIXES = ("mirror.",)
 TYPECODES = {"F32": "f", "F64": "d"}
 SAME_METADATA = ("config", "obs_layout", "obs_norm", "task_config")
+#: What `--state-from` must share with the policies: the network and what it reads.
+STATE_SAME_METADATA = ("config", "obs_layout", "obs_norm")
+#: The metadata of the training state, taken from `--state-from`'s checkpoint.
+STATE_METADATA = ("checkpoint", "checkpoint_format", "checkpoint_version", "train_config")
 
 
 def tensor(header: dict, body: bytes, name: str) -> array:
@@ -43,9 +57,17 @@ def tensor(header: dict, body: bytes, name: str) -> array:
     return values
 
 
-def average(out: str, paths: list[str], resumable: bool = False) -> None:
-    if len(paths) < 2:
+def average(
+    out: str,
+    paths: list[str],
+    resumable: bool = False,
+    state_from: str | None = None,
+    iteration: int | None = None,
+) -> None:
+    if len(paths) < (1 if state_from else 2):
         raise SystemExit("give at least two checkpoints to average")
+    if iteration is not None and not state_from:
+        raise SystemExit("--iteration needs --state-from")
     files = [read_safetensors(p) for p in paths]
     last_header, last_body = files[-1]
     names = sorted(k for k in last_header if k != "__metadata__")
@@ -84,6 +106,34 @@ def average(out: str, paths: list[str], resumable: bool = False) -> None:
         offset += len(raw)
     metadata = dict(last_header["__metadata__"])
     metadata["averaged_from"] = json.dumps(paths)
+    if state_from:
+        state_header, state_body = read_safetensors(state_from)
+        for key in STATE_SAME_METADATA:
+            if state_header["__metadata__"].get(key) != metadata.get(key):
+                raise SystemExit(f"{state_from}: its {key} differs from {paths[-1]}'s")
+        if "checkpoint" not in state_header["__metadata__"]:
+            raise SystemExit(f"{state_from} is not a training checkpoint")
+        for name in sorted(k for k in state_header if k != "__metadata__"):
+            t = state_header[name]
+            if name.startswith(AVERAGED_PREFIXES):
+                if name not in out_header or t["shape"] != out_header[name]["shape"]:
+                    raise SystemExit(f"{state_from}: {name} differs from {paths[-1]}'s")
+                continue
+            if name in out_header or name.startswith(SAME_PREFIXES):
+                continue
+            start, end = t["data_offsets"]
+            chunks.append(state_body[start:end])
+            out_header[name] = {**t, "data_offsets": [offset, offset + end - start]}
+            offset += end - start
+        for key in STATE_METADATA:
+            if key in state_header["__metadata__"]:
+                metadata[key] = state_header["__metadata__"][key]
+        metadata["state_from"] = state_from
+        if iteration is not None:
+            info = json.loads(metadata["checkpoint"])
+            per_iteration = info["total_env_steps"] // max(info["iteration"], 1)
+            info["iteration"], info["total_env_steps"] = iteration, iteration * per_iteration
+            metadata["checkpoint"] = json.dumps(info, separators=(",", ":"))
     out_header["__metadata__"] = metadata
     write_safetensors(out, out_header, chunks)
 
@@ -92,6 +142,15 @@ if __name__ == "__main__":
     args = sys.argv[1:]
     resumable = args[:1] == ["--resumable"]
     args = args[resumable:]
-    if len(args) < 3:
+    state_from, iteration = None, None
+    while args[:1] in (["--state-from"], ["--iteration"]) and len(args) > 1:
+        if args[0] == "--state-from":
+            state_from = args[1]
+        elif not args[1].isdigit():
+            raise SystemExit(f"--iteration {args[1]}: give a whole number")
+        else:
+            iteration = int(args[1])
+        args = args[2:]
+    if len(args) < (2 if state_from else 3) or (resumable and state_from):
         raise SystemExit(__doc__)
-    average(args[0], args[1:], resumable)
+    average(args[0], args[1:], resumable, state_from, iteration)

@@ -239,6 +239,58 @@ def test_average_policies_keeps_the_mirror_of_mirror_averaged_policies(tmp_path)
     assert r.returncode != 0 and "mirror.action.sign differs" in r.stderr and not out2.exists()
 
 
+def test_average_policies_state_from_makes_a_policy_resumable(tmp_path):
+    meta = {"config": "net", "obs_layout": "layout", "obs_norm": "{}", "format_version": "2"}
+    policy = write_safetensors(
+        tmp_path / "policy",
+        {
+            "actor.0.weight": ("F32", [2], [1.0, 2.0]),
+            "obs_norm.count": ("F64", [1], [7.0]),
+            "mirror.action.sign": ("F32", [2], [1.0, -1.0]),
+        },
+        {**meta, "task_config": "new"},
+    )
+    info = {"iteration": 10, "total_env_steps": 30, "adam_step": 5}
+    state = write_safetensors(
+        tmp_path / "state",
+        {
+            "actor.0.weight": ("F32", [2], [8.0, 9.0]),
+            "obs_norm.count": ("F64", [1], [3.0]),
+            "optim.adam_m": ("F32", [2], [0.5, 0.25]),
+            "cat.running_max": ("F32", [1], [4.0]),
+        },
+        {**meta, "task_config": "old", "checkpoint": json.dumps(info), "train_config": "t"},
+    )
+    out = tmp_path / "resumable"
+    script = [sys.executable, str(SCRIPTS / "average_policies.py")]
+    run = script + ["--state-from", str(state), "--iteration", "20", str(out), str(policy)]
+    r = subprocess.run(run, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    metadata, tensors = read_safetensors(out)
+    # The policy's weights, count and mirror; the state's optimiser and CaT maxima.
+    assert tensors == {
+        "actor.0.weight": [1.0, 2.0],
+        "obs_norm.count": [7.0],
+        "mirror.action.sign": [1.0, -1.0],
+        "optim.adam_m": [0.5, 0.25],
+        "cat.running_max": [4.0],
+    }
+    # The policy's task, the state's training metadata at iteration 20: 3 samples an iteration.
+    assert metadata["task_config"] == "new" and metadata["train_config"] == "t"
+    assert json.loads(metadata["checkpoint"]) == {"iteration": 20, "total_env_steps": 60, "adam_step": 5}
+    # A state of another network, or a policy file as the state, is refused; nothing is written.
+    other = write_safetensors(tmp_path / "other", {}, {**meta, "config": "wider", "checkpoint": "{}"})
+    plain = write_safetensors(tmp_path / "plain", {}, meta)
+    for bad, why in ((other, "config differs"), (plain, "not a training checkpoint")):
+        out2 = tmp_path / "refused"
+        refused = script + ["--state-from", str(bad), str(out2), str(policy)]
+        r = subprocess.run(refused, capture_output=True, text=True)
+        assert r.returncode != 0 and why in r.stderr and not out2.exists(), r.stderr
+    not_a_number = script + ["--iteration", "x", "--state-from", str(state), str(out), str(policy)]
+    r = subprocess.run(not_a_number, capture_output=True, text=True)
+    assert r.returncode != 0 and "whole number" in r.stderr
+
+
 def test_orientation_by_turn_bands_and_shares_by_hand(tmp_path):
     # (bearing °, turn °, distance m, position error m, orientation error °)
     rows = [

@@ -62,6 +62,12 @@ pub struct PpoConfig {
     /// the default, is off. Why: the lunar policy falls only to its right, and its mirror
     /// image swaps the sides' endings (TRAINING_LOG §29); the robot and the task are
     /// left–right symmetric, so the policy should be too.
+    ///
+    /// With [`PpoConfig::mirror_averaged_actor`] it is a pull between the average's two
+    /// passes instead, λ·mean‖M_a μ(M_o s) − μ(s)‖², differentiated through both (no
+    /// stop-gradient). To first order it leaves the average itself unchanged and only
+    /// draws the passes together. Why: trained averaged without it, the passes grew apart
+    /// until neither walked alone (TRAINING_LOG §30).
     pub symmetry_coef: f64,
     /// Train the actor averaged with its mirror image, μ_s(s) = ½ (μ(s) + M_a μ(M_o s)): the
     /// rollout acts with μ_s, the loss differentiates through both passes, and the policy
@@ -69,7 +75,8 @@ pub struct PpoConfig {
     /// construction, where the symmetry loss only pulls towards it. Why: the average of the
     /// lunar policy with its mirror image ended a third as many episodes early and came
     /// 2.8 cm closer than the policy itself (TRAINING_LOG §30). Trained on from there, the two
-    /// passes grew apart and the policy fell more (§30), so it is off by default.
+    /// passes grew apart and the policy fell more (§30), so it is off by default; with
+    /// [`PpoConfig::symmetry_coef`] > 0 beside it, a pull holds the passes together.
     pub mirror_averaged_actor: bool,
 }
 
@@ -152,6 +159,8 @@ pub struct PpoWorkspace<T> {
     /// beside the plain pass's so that neither is computed twice.
     mirror_ac: ActorCriticWorkspace<T>,
     mu: Vec<T>,
+    /// The averaged actor's asymmetry M_a μ(M_o s) − μ(s), `rows×A`, for the pull.
+    pull: Vec<T>,
     v: Vec<T>,
     d_mu: Vec<T>,
     d_v: Vec<T>,
@@ -175,6 +184,7 @@ impl<T: Real> PpoWorkspace<T> {
             ac: ac.workspace(max_rows),
             mirror_ac: ac.workspace(max_rows),
             mu: vec![T::ZERO; max_rows * a],
+            pull: vec![T::ZERO; max_rows * a],
             v: vec![T::ZERO; max_rows],
             d_mu: vec![T::ZERO; max_rows * a],
             d_v: vec![T::ZERO; max_rows],
@@ -202,7 +212,8 @@ impl<T: Real> PpoWorkspace<T> {
 /// With `mb.mirrored` and `cfg.symmetry_coef` > 0 it adds [`symmetry_loss_and_grad`] towards
 /// the target M_a μ(s), taken as a constant. With `mb.mirrored` and
 /// `cfg.mirror_averaged_actor`, μ is the mirror-averaged ½ (μ(s) + M_a μ(M_o s)) throughout,
-/// and the symmetry loss is not added (the average is symmetric already).
+/// and `cfg.symmetry_coef` > 0 adds the pull λ·mean‖M_a μ(M_o s) − μ(s)‖² between its two
+/// passes, differentiated through both.
 pub fn ppo_loss_and_grad<T: Real>(
     ac: &mut ActorCritic<T>,
     mb: &MiniBatch<'_, T>,
@@ -216,12 +227,25 @@ pub fn ppo_loss_and_grad<T: Real>(
         Some(m) if cfg.mirror_averaged_actor => Some(m),
         _ => None,
     };
+    let pull_on = averaged.is_some() && cfg.symmetry_coef > 0.0;
+    let mut pull_sum = 0.0f64;
     {
         let mu = ac.actor_forward(mb.obs, rows, &mut ws.ac);
         ws.mu[..rows * a].copy_from_slice(&mu[..rows * a]);
         if let Some((mirrored_obs, action_mirror)) = averaged {
             // μ_s = ½ (μ(s) + M_a μ(M_o s)).
             let reflected = ac.actor_forward(mirrored_obs, rows, &mut ws.mirror_ac);
+            if pull_on {
+                // The asymmetry M_a μ(M_o s) − μ(s), before μ is averaged.
+                let rows_of = ws.pull.chunks_mut(a).zip(reflected.chunks(a));
+                for (i, (r, m)) in rows_of.take(rows).enumerate() {
+                    action_mirror.apply(m, r);
+                    for (x, plain) in r.iter_mut().zip(&ws.mu[i * a..(i + 1) * a]) {
+                        *x -= *plain;
+                        pull_sum += (*x * *x).to_f64();
+                    }
+                }
+            }
             average_with_mirror(&mut ws.mu[..rows * a], reflected, action_mirror);
         }
         let v = ac.critic_forward(mb.obs, rows, &mut ws.ac);
@@ -313,11 +337,26 @@ pub fn ppo_loss_and_grad<T: Real>(
     }
     let (mut d_mu, d_v) = (std::mem::take(&mut ws.d_mu), std::mem::take(&mut ws.d_v));
     if let Some((mirrored_obs, action_mirror)) = averaged {
-        // ∂L/∂μ(M_o s) = ½ M_aᵀ ∂L/∂μ_s and ∂L/∂μ(s) = ½ ∂L/∂μ_s.
+        // ∂L/∂μ(M_o s) = ½ M_aᵀ ∂L/∂μ_s and ∂L/∂μ(s) = ½ ∂L/∂μ_s; the pull adds
+        // 2λ/n·M_aᵀ r and −2λ/n·r to them, r = M_a μ(M_o s) − μ(s).
         let mut d_reflected = std::mem::take(&mut ws.target);
         let half = T::from_f64(0.5);
-        for (t, g) in d_reflected.chunks_mut(a).zip(d_mu.chunks(a)).take(rows) {
-            action_mirror.apply_transposed(g, half, t);
+        if pull_on {
+            let c = T::from_f64(2.0 * cfg.symmetry_coef / rows as f64);
+            for (g, r) in d_mu.iter_mut().zip(ws.pull.iter_mut()).take(rows * a) {
+                let d_s = *g;
+                *g = half * d_s - c * *r;
+                // r now holds ∂L/∂(M_a μ(M_o s)), reflected back below.
+                *r = half * d_s + c * *r;
+            }
+            for (t, g) in d_reflected.chunks_mut(a).zip(ws.pull.chunks(a)).take(rows) {
+                action_mirror.apply_transposed(g, T::ONE, t);
+            }
+        } else {
+            for (t, g) in d_reflected.chunks_mut(a).zip(d_mu.chunks(a)).take(rows) {
+                action_mirror.apply_transposed(g, half, t);
+            }
+            d_mu[..rows * a].iter_mut().for_each(|x| *x = half * *x);
         }
         ac.actor_backward(
             mirrored_obs,
@@ -326,7 +365,6 @@ pub fn ppo_loss_and_grad<T: Real>(
             &mut ws.mirror_ac,
         );
         ws.target = d_reflected;
-        d_mu[..rows * a].iter_mut().for_each(|x| *x = half * *x);
     }
     ac.actor_backward(mb.obs, rows, &d_mu, &mut ws.ac);
     ac.critic_backward(mb.obs, rows, &d_v, &mut ws.ac);
@@ -349,6 +387,7 @@ pub fn ppo_loss_and_grad<T: Real>(
             ws.target = target;
             l
         }
+        _ if pull_on => cfg.symmetry_coef * pull_sum / rows as f64,
         _ => 0.0,
     };
     let n = rows as f64;

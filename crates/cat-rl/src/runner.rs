@@ -304,13 +304,6 @@ impl<E: VecEnv> Runner<E> {
             return bad(format!("symmetry_coef {symmetry} must be finite and ≥ 0"));
         }
         let averaged = cfg.ppo.mirror_averaged_actor;
-        if averaged && symmetry > 0.0 {
-            return bad(
-                "symmetry_coef > 0 with mirror_averaged_actor: the averaged actor is \
-                 symmetric already; choose one"
-                    .into(),
-            );
-        }
         let (obs_mirror, actor_mirror) = if symmetry > 0.0 || averaged {
             let what = if averaged {
                 "mirror_averaged_actor"

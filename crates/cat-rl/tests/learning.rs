@@ -236,10 +236,14 @@ fn the_mirror_averaged_actor_learns_and_its_policy_file_runs_what_it_trained() {
         assert!((a - b).abs() < 1e-5, "rollout mean {a} against {b}");
     }
 
-    // With the symmetry loss as well, it is refused.
+    // With the symmetry loss as well, it is the pull between the two passes, and it is logged.
     let mut c = cfg(1, 2);
     c.ppo.mirror_averaged_actor = true;
     c.ppo.symmetry_coef = 0.1;
-    let err = Runner::new(PointMass::new(8, false), c).err().unwrap();
-    assert!(err.to_string().contains("choose one"), "{err}");
+    let mut r = Runner::new(PointMass::new(8, false), c).unwrap();
+    let log = r.step_iteration().unwrap();
+    assert!(
+        log.symmetry_loss > 0.0 && log.symmetry_loss.is_finite(),
+        "{log:?}"
+    );
 }

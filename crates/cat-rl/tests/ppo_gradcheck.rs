@@ -301,20 +301,43 @@ fn ppo_loss_with_symmetry_adds_the_pull_towards_the_mirrored_mean() {
     }
 }
 
+/// A 3-cycle with a sign: not its own transpose, so the backward's M_aᵀ is exercised.
+fn three_cycle() -> SignedPermutation {
+    SignedPermutation {
+        source: vec![1, 2, 0],
+        sign: vec![1.0, -1.0, 1.0],
+    }
+}
+
+/// The identity on 3 actions: with the observations as their own images, both passes agree.
+fn identity3() -> SignedPermutation {
+    SignedPermutation {
+        source: vec![0, 1, 2],
+        sign: vec![1.0; 3],
+    }
+}
+
+/// The mirror-averaged actor's loss, with an entropy bonus so that log σ has a gradient.
+fn averaged_config() -> PpoConfig {
+    PpoConfig {
+        entropy_coef: 0.01,
+        mirror_averaged_actor: true,
+        ..PpoConfig::default()
+    }
+}
+
+fn assert_same_grads(got: &[f64], want: &[f64]) {
+    for (a, b) in got.iter().zip(want) {
+        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{a} against {b}");
+    }
+}
+
 #[test]
 fn mirror_averaged_actor_gradient_matches_finite_differences() {
     let (mut ac, b64, mirrored_obs) = make_with_mirrored(15);
     let rows = b64.rows;
-    // A 3-cycle with a sign: not its own transpose, so the backward's M_aᵀ is exercised.
-    let cycle = SignedPermutation {
-        source: vec![1, 2, 0],
-        sign: vec![1.0, -1.0, 1.0],
-    };
-    let cfg = PpoConfig {
-        entropy_coef: 0.01,
-        mirror_averaged_actor: true,
-        ..PpoConfig::default()
-    };
+    let cycle = three_cycle();
+    let cfg = averaged_config();
     let batch = MiniBatch {
         mirrored: Some((&mirrored_obs, &cycle)),
         ..mb(&b64)
@@ -341,10 +364,7 @@ fn mirror_averaged_actor_gradient_matches_finite_differences() {
 
     // With the identity for a mirror and the observations as their own images, the average
     // is the plain actor: same loss, same gradient.
-    let identity = SignedPermutation {
-        source: vec![0, 1, 2],
-        sign: vec![1.0; 3],
-    };
+    let identity = identity3();
     let same = ppo_loss_and_grad(
         &mut ac,
         &MiniBatch {
@@ -357,7 +377,62 @@ fn mirror_averaged_actor_gradient_matches_finite_differences() {
     let g_same = ac.grads.clone();
     let plain = ppo_loss_and_grad(&mut ac, &mb(&b64), &cfg, &mut ws);
     assert!((same.loss - plain.loss).abs() < 1e-12);
-    for (a, b) in g_same.iter().zip(&ac.grads) {
-        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{a} against {b}");
+    assert_same_grads(&g_same, &ac.grads);
+}
+
+#[test]
+fn mirror_averaged_actor_pull_matches_hand_and_finite_differences() {
+    let (mut ac, b64, mirrored_obs) = make_with_mirrored(16);
+    let rows = b64.rows;
+    let cycle = three_cycle();
+    let averaged = averaged_config();
+    let cfg = PpoConfig {
+        symmetry_coef: 0.3,
+        ..averaged.clone()
+    };
+    let batch = MiniBatch {
+        mirrored: Some((&mirrored_obs, &cycle)),
+        ..mb(&b64)
+    };
+    let mut ws = PpoWorkspace::new(&ac, rows);
+    let without = ppo_loss_and_grad(&mut ac, &batch, &averaged, &mut ws);
+    let with = ppo_loss_and_grad(&mut ac, &batch, &cfg, &mut ws);
+    let g = ac.grads.clone();
+    // By hand: λ · mean over rows of ‖M_a μ(M_o s) − μ(s)‖², (M_a y)_d = sign_d · y[source_d].
+    let mut aws = ac.workspace(rows);
+    let mu = ac.actor_forward(&b64.obs, rows, &mut aws).to_vec();
+    let reflected = ac.actor_forward(&mirrored_obs, rows, &mut aws).to_vec();
+    let mut sum = 0.0f64;
+    for (m, y) in mu.chunks(3).zip(reflected.chunks(3)) {
+        for d in 0..3 {
+            let r = f64::from(cycle.sign[d]) * y[cycle.source[d]] - m[d];
+            sum += r * r;
+        }
     }
+    let by_hand = 0.3 * sum / rows as f64;
+    assert!(by_hand > 1e-3, "{by_hand}");
+    assert!(
+        (with.symmetry - by_hand).abs() < 1e-12,
+        "{with:?} {by_hand}"
+    );
+    assert!((with.loss - without.loss - by_hand).abs() < 1e-12);
+    // The pull leaves the surrogate, the value and the KL alone: the average is unchanged.
+    assert_eq!((with.surrogate, with.kl), (without.surrogate, without.kl));
+    let worst = worst_fd_error(&mut ac, &g, |ac| {
+        ppo_loss_and_grad(ac, &batch, &cfg, &mut ws).loss
+    });
+    assert!(worst <= 1e-4, "worst relative error {worst:e}");
+
+    // With the identity and the observations as their own images the passes agree: the pull
+    // is 0 and so is its gradient.
+    let identity = identity3();
+    let same = MiniBatch {
+        mirrored: Some((&b64.obs, &identity)),
+        ..mb(&b64)
+    };
+    let pulled = ppo_loss_and_grad(&mut ac, &same, &cfg, &mut ws);
+    let g_pulled = ac.grads.clone();
+    let free = ppo_loss_and_grad(&mut ac, &same, &averaged, &mut ws);
+    assert!(pulled.symmetry.abs() < 1e-24 && (pulled.loss - free.loss).abs() < 1e-12);
+    assert_same_grads(&g_pulled, &ac.grads);
 }
