@@ -2,7 +2,8 @@
 //! its committed 4096-episode report within statistical tolerance: the first full run
 //! (`models/lunar-cpu/`) and the closest to the targets so far, a policy averaged
 //! with its mirror image (`models/experiments/arm-servo-pf-fine-mirror/`, TRAINING_LOG
-//! §30). The full evaluations stay out of CI.
+//! §30), and the most precise, which falls more often (`arm-servo-pf-mirror-trained/`, §31).
+//! The full evaluations stay out of CI.
 
 use std::path::{Path, PathBuf};
 
@@ -27,7 +28,16 @@ fn committed_model_reproduces_its_report() {
 
 #[test]
 fn closest_model_reproduces_its_report() {
-    let dir = model_dir("models/experiments/arm-servo-pf-fine-mirror");
+    mirror_averaged_model_reproduces_its_report("models/experiments/arm-servo-pf-fine-mirror");
+}
+
+#[test]
+fn most_precise_model_reproduces_its_report() {
+    mirror_averaged_model_reproduces_its_report("models/experiments/arm-servo-pf-mirror-trained");
+}
+
+fn mirror_averaged_model_reproduces_its_report(relative: &str) {
+    let dir = model_dir(relative);
     let report = reproduces_its_report(&dir.join("policy.safetensors"), &dir.join("eval-4096"));
     assert!(
         report.mirror_averaged,

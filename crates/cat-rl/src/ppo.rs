@@ -67,7 +67,8 @@ pub struct PpoConfig {
     /// passes instead, λ·mean‖M_a μ(M_o s) − μ(s)‖², differentiated through both (no
     /// stop-gradient). To first order it leaves the average itself unchanged and only
     /// draws the passes together. Why: trained averaged without it, the passes grew apart
-    /// until neither walked alone (TRAINING_LOG §30).
+    /// until neither walked alone (TRAINING_LOG §30). Measured, the pull took the gait, the
+    /// more the larger λ (§31).
     pub symmetry_coef: f64,
     /// Train the actor averaged with its mirror image, μ_s(s) = ½ (μ(s) + M_a μ(M_o s)): the
     /// rollout acts with μ_s, the loss differentiates through both passes, and the policy
@@ -76,7 +77,7 @@ pub struct PpoConfig {
     /// lunar policy with its mirror image ended a third as many episodes early and came
     /// 2.8 cm closer than the policy itself (TRAINING_LOG §30). Trained on from there, the two
     /// passes grew apart and the policy fell more (§30), so it is off by default; with
-    /// [`PpoConfig::symmetry_coef`] > 0 beside it, a pull holds the passes together.
+    /// [`PpoConfig::symmetry_coef`] > 0 beside it, a pull draws the passes together.
     pub mirror_averaged_actor: bool,
 }
 
