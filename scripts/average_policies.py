@@ -26,8 +26,9 @@ the same network and observation layout, and one POLICY is enough. `--iteration 
 iteration the run goes on from (and its sample count, in proportion). Why: the snapshots an
 average was made from are not committed, only the average (a policy file); this makes a
 committed policy resumable from a committed checkpoint of the run it came from (TRAINING_LOG
-section 31). Adam's moments are then another policy's; they are averages of recent
-gradients, and 20 steps an iteration renew them within a few hundred steps (β₂ = 0.999).
+section 31). Adam's moments are then another policy's; they are running averages of recent
+gradients with a time constant of 1/(1 − β₂) = 1000 steps, some 50 iterations at 20 steps
+an iteration.
 """
 
 import json
@@ -65,7 +66,7 @@ def average(
     iteration: int | None = None,
 ) -> None:
     if len(paths) < (1 if state_from else 2):
-        raise SystemExit("give at least two checkpoints to average")
+        raise SystemExit("give a policy" if state_from else "give at least two checkpoints to average")
     if iteration is not None and not state_from:
         raise SystemExit("--iteration needs --state-from")
     files = [read_safetensors(p) for p in paths]
