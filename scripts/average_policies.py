@@ -42,6 +42,8 @@ KEPT_PREFIXES = ("obs_norm.count", "cat.")
 #: The maps of a policy averaged with its mirror image (format version 2): kept, and the same
 #: in every input, since an average of policies with different mirrors is none of them.
 SAME_PREFIXES = ("mirror.",)
+#: What a policy is, against its training state: `--state-from` takes everything else from STATE.
+POLICY_PREFIXES = AVERAGED_PREFIXES + ("obs_norm.count",) + SAME_PREFIXES
 TYPECODES = {"F32": "f", "F64": "d"}
 SAME_METADATA = ("config", "obs_layout", "obs_norm", "task_config")
 #: What `--state-from` must share with the policies: the network and what it reads.
@@ -86,7 +88,7 @@ def average(
         for key in SAME_METADATA:
             if header["__metadata__"].get(key) != last_header["__metadata__"].get(key):
                 raise SystemExit(f"{path}: its {key} differs from {paths[-1]}'s")
-    out_header, chunks, offset = {}, [], 0
+    tensors = {}  # name -> (header entry, bytes), laid out at the end
     for name in names:
         t = last_header[name]
         if name.startswith(AVERAGED_PREFIXES):
@@ -102,9 +104,7 @@ def average(
             raw = last_body[start:end]
         else:
             continue
-        chunks.append(raw)
-        out_header[name] = {**t, "data_offsets": [offset, offset + len(raw)]}
-        offset += len(raw)
+        tensors[name] = (t, raw)
     metadata = dict(last_header["__metadata__"])
     metadata["averaged_from"] = json.dumps(paths)
     if state_from:
@@ -114,18 +114,16 @@ def average(
                 raise SystemExit(f"{state_from}: its {key} differs from {paths[-1]}'s")
         if "checkpoint" not in state_header["__metadata__"]:
             raise SystemExit(f"{state_from} is not a training checkpoint")
-        for name in sorted(k for k in state_header if k != "__metadata__"):
+        for name in (k for k in state_header if k != "__metadata__"):
             t = state_header[name]
             if name.startswith(AVERAGED_PREFIXES):
-                if name not in out_header or t["shape"] != out_header[name]["shape"]:
+                if name not in tensors or t["shape"] != tensors[name][0]["shape"]:
                     raise SystemExit(f"{state_from}: {name} differs from {paths[-1]}'s")
-                continue
-            if name in out_header or name.startswith(SAME_PREFIXES):
-                continue
-            start, end = t["data_offsets"]
-            chunks.append(state_body[start:end])
-            out_header[name] = {**t, "data_offsets": [offset, offset + end - start]}
-            offset += end - start
+            elif not name.startswith(POLICY_PREFIXES):
+                # The state's, even where the policy has its own (CaT's maxima go with the
+                # state's constraint list).
+                start, end = t["data_offsets"]
+                tensors[name] = (t, state_body[start:end])
         for key in STATE_METADATA:
             if key in state_header["__metadata__"]:
                 metadata[key] = state_header["__metadata__"][key]
@@ -135,7 +133,12 @@ def average(
             per_iteration = info["total_env_steps"] // max(info["iteration"], 1)
             info["iteration"], info["total_env_steps"] = iteration, iteration * per_iteration
             metadata["checkpoint"] = json.dumps(info, separators=(",", ":"))
-    out_header["__metadata__"] = metadata
+    out_header, chunks, offset = {"__metadata__": metadata}, [], 0
+    for name in sorted(tensors):
+        t, raw = tensors[name]
+        chunks.append(raw)
+        out_header[name] = {**t, "data_offsets": [offset, offset + len(raw)]}
+        offset += len(raw)
     write_safetensors(out, out_header, chunks)
 
 

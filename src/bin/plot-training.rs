@@ -101,7 +101,10 @@ fn run(args: &Args) -> Result<(), String> {
         .unwrap_or_else(|| args.run.join("curves.png"));
     lunar_cat::plots::draw_png(&out, (1200, 800), |root| {
         let areas = root.split_evenly((2, 2));
-        let x_max = x.iter().cloned().fold(1.0, f64::max);
+        // From the run's first row: a resumed run's rows begin where it resumed.
+        let x_min = x.iter().cloned().fold(f64::INFINITY, f64::min);
+        let x_min = if x_min.is_finite() { x_min } else { 0.0 };
+        let x_max = x.iter().cloned().fold(x_min + 1.0, f64::max);
         for (area, (title, keys)) in areas.iter().zip(panels.iter()) {
             let series: Vec<(&str, Vec<f64>)> = keys
                 .iter()
@@ -118,7 +121,7 @@ fn run(args: &Args) -> Result<(), String> {
                 .margin(10)
                 .x_label_area_size(35)
                 .y_label_area_size(55)
-                .build_cartesian_2d(0.0..x_max, y_min..y_max)
+                .build_cartesian_2d(x_min..x_max, y_min..y_max)
                 .map_err(|e| e.to_string())?;
             chart
                 .configure_mesh()

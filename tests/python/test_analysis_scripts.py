@@ -247,6 +247,7 @@ def test_average_policies_state_from_makes_a_policy_resumable(tmp_path):
             "actor.0.weight": ("F32", [2], [1.0, 2.0]),
             "obs_norm.count": ("F64", [1], [7.0]),
             "mirror.action.sign": ("F32", [2], [1.0, -1.0]),
+            "cat.running_max": ("F32", [1], [9.0]),
         },
         {**meta, "task_config": "new"},
     )
@@ -267,7 +268,8 @@ def test_average_policies_state_from_makes_a_policy_resumable(tmp_path):
     r = subprocess.run(run, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     metadata, tensors = read_safetensors(out)
-    # The policy's weights, count and mirror; the state's optimiser and CaT maxima.
+    # The policy's weights, count and mirror; the state's optimiser and CaT maxima (even where
+    # the policy has its own: they go with the state's constraint list).
     assert tensors == {
         "actor.0.weight": [1.0, 2.0],
         "obs_norm.count": [7.0],
