@@ -4,6 +4,7 @@
 
 use crate::env::ConstraintSpec;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// CaT settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -28,6 +29,14 @@ pub struct CatConfig {
     /// penalties, the policy still stopped walking to far targets (models/TRAINING_LOG.md,
     /// section 14); the switch stays for other splits.
     pub as_penalties: Vec<String>,
+    /// The `p_max` of named soft constraints, in place of the env's (SPEC §5). Empty (the
+    /// default): the env's. The curriculum rises from `p_min` to these, and a resumed run may
+    /// change them (the constraints' names and kinds must still match the checkpoint's).
+    ///
+    /// Why: SPEC's base-speed maximum is 0.25, and a policy trained on from a good start
+    /// breaks base speed and tilt first (models/TRAINING_LOG.md, section 31); this makes
+    /// breaking them dearer without redefining the constraints the evaluation measures.
+    pub p_max: BTreeMap<String, f32>,
 }
 
 impl Default for CatConfig {
@@ -38,34 +47,63 @@ impl Default for CatConfig {
             curriculum_fraction: 0.6,
             penalty_weight: 0.0,
             as_penalties: Vec::new(),
+            p_max: BTreeMap::new(),
         }
     }
 }
 
 impl CatConfig {
-    /// Every name in `as_penalties` must be a soft constraint of `specs`, listed once.
+    /// Every name in `as_penalties` must be a soft constraint of `specs`, listed once; every
+    /// name in `p_max` a soft constraint, with a maximum in `[p_min, 1]`.
     pub fn validate(&self, specs: &[ConstraintSpec]) -> Result<(), String> {
         for (k, name) in self.as_penalties.iter().enumerate() {
-            match specs.iter().find(|s| &s.name == name) {
-                None => {
-                    let known: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
-                    return Err(format!(
-                        "cat.as_penalties: no constraint named {name:?} (known: {})",
-                        known.join(", ")
-                    ));
-                }
-                Some(s) if s.hard => {
-                    return Err(format!(
-                        "cat.as_penalties: {name:?} is a hard constraint; only soft ones can be penalties"
-                    ));
-                }
-                Some(_) if self.as_penalties[..k].contains(name) => {
-                    return Err(format!("cat.as_penalties: {name:?} is listed twice"));
-                }
-                Some(_) => {}
+            soft_named(specs, "cat.as_penalties", name)?;
+            if self.as_penalties[..k].contains(name) {
+                return Err(format!("cat.as_penalties: {name:?} is listed twice"));
+            }
+        }
+        for (name, &p) in &self.p_max {
+            let spec = soft_named(specs, "cat.p_max", name)?;
+            if !(spec.p_min..=1.0).contains(&p) {
+                return Err(format!(
+                    "cat.p_max: {name:?} = {p} must be in [p_min = {}, 1]",
+                    spec.p_min
+                ));
             }
         }
         Ok(())
+    }
+
+    /// `specs` with the `p_max` of this config in place of theirs (names it does not list keep
+    /// their own). Validate first.
+    pub fn apply_p_max(&self, mut specs: Vec<ConstraintSpec>) -> Vec<ConstraintSpec> {
+        for s in &mut specs {
+            if let Some(&p) = self.p_max.get(&s.name) {
+                s.p_max = p;
+            }
+        }
+        specs
+    }
+}
+
+/// The soft constraint called `name`, or an error that says which setting (`field`) named it.
+fn soft_named<'a>(
+    specs: &'a [ConstraintSpec],
+    field: &str,
+    name: &str,
+) -> Result<&'a ConstraintSpec, String> {
+    match specs.iter().find(|s| s.name == name) {
+        None => {
+            let known: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
+            Err(format!(
+                "{field}: no constraint named {name:?} (known: {})",
+                known.join(", ")
+            ))
+        }
+        Some(s) if s.hard => Err(format!(
+            "{field}: {name:?} is a hard constraint; only soft ones can be named here"
+        )),
+        Some(s) => Ok(s),
     }
 }
 

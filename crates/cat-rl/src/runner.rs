@@ -281,8 +281,10 @@ impl<E: VecEnv> Runner<E> {
                 ));
             }
         }
-        let specs = env.constraints().to_vec();
-        cfg.cat.validate(&specs).map_err(RunnerError::Config)?;
+        cfg.cat
+            .validate(env.constraints())
+            .map_err(RunnerError::Config)?;
+        let specs = cfg.cat.apply_p_max(env.constraints().to_vec());
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
         let net = ActorCriticConfig {
             obs_dim: d,
@@ -702,7 +704,11 @@ impl<E: VecEnv> Runner<E> {
         let specs: Vec<crate::env::ConstraintSpec> =
             serde_json::from_value(info["constraints"].clone())
                 .map_err(|e| RunnerError::File(FileError::Corrupt(format!("constraints: {e}"))))?;
-        if specs != self.cat.specs() {
+        // The probabilities may change on a resume (`cat.p_max`); what is constrained may not.
+        let kinds = |s: &[crate::env::ConstraintSpec]| -> Vec<(String, bool)> {
+            s.iter().map(|c| (c.name.clone(), c.hard)).collect()
+        };
+        if kinds(&specs) != kinds(self.cat.specs()) {
             return Err(RunnerError::Mismatch(
                 "constraint list differs from the env's".into(),
             ));

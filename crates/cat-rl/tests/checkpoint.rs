@@ -125,6 +125,47 @@ fn bad_checkpoints_give_clear_errors() {
 }
 
 #[test]
+fn a_resume_may_change_p_max_but_not_what_is_constrained() {
+    let dir = tmpdir("pmax");
+    let ck = dir.join("ck.safetensors");
+    // Curriculum fraction 0: p is at p_max from the first iteration.
+    let at = |p_max: Option<f32>| {
+        let mut c = cfg(5);
+        c.cat.curriculum_fraction = 0.0;
+        if let Some(p) = p_max {
+            c.cat.p_max.insert("speed".into(), p);
+        }
+        c
+    };
+    let mut a = Runner::new(PointMass::new(16, true), at(None)).unwrap();
+    assert_eq!(
+        a.step_iteration().unwrap().constraints[0].p_max_now,
+        0.9f32 as f64
+    );
+    a.save_checkpoint(&ck).unwrap();
+
+    let mut b = Runner::new(PointMass::new(16, true), at(Some(0.4))).unwrap();
+    b.load_checkpoint(&ck).unwrap();
+    assert_eq!(b.iteration(), 1);
+    let m = b.step_iteration().unwrap();
+    assert_eq!(m.constraints[0].p_max_now, 0.4f32 as f64);
+    // The new p_max is what the next checkpoint keeps.
+    b.save_checkpoint(&ck).unwrap();
+    let mut c = Runner::new(PointMass::new(16, true), at(Some(0.4))).unwrap();
+    c.load_checkpoint(&ck).unwrap();
+    assert_eq!(
+        c.step_iteration().unwrap().constraints[0].p_max_now,
+        0.4f32 as f64
+    );
+
+    // The toy without its speed constraint is another constraint list, p_max or not.
+    let mut d = Runner::new(PointMass::new(16, false), cfg(5)).unwrap();
+    let e = d.load_checkpoint(&ck).unwrap_err();
+    assert!(e.to_string().contains("constraint list differs"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn nan_stops_cleanly_and_keeps_the_last_good_checkpoint() {
     let dir = tmpdir("nan");
     let ck = dir.join("ck.safetensors");

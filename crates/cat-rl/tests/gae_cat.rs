@@ -178,6 +178,43 @@ fn as_penalties_names_only_soft_constraints_once() {
 }
 
 #[test]
+fn p_max_overrides_name_soft_constraints_within_their_range() {
+    let specs = specs();
+    let with = |pairs: &[(&str, f32)]| CatConfig {
+        p_max: pairs.iter().map(|&(n, p)| (n.to_string(), p)).collect(),
+        ..CatConfig::default()
+    };
+    assert!(with(&[]).validate(&specs).is_ok());
+    // "a" has p_min 0.1: its maximum may be anything in [0.1, 1].
+    for p in [0.1, 0.9, 1.0] {
+        assert!(with(&[("a", p)]).validate(&specs).is_ok(), "{p}");
+    }
+    for p in [0.05, 1.5, f32::NAN] {
+        let e = with(&[("a", p)]).validate(&specs).unwrap_err();
+        assert!(e.contains("must be in [p_min = 0.1, 1]"), "{e}");
+    }
+    let unknown = with(&[("nope", 0.5)]).validate(&specs).unwrap_err();
+    assert!(
+        unknown.contains("cat.p_max: no constraint named \"nope\""),
+        "{unknown}"
+    );
+    let hard = with(&[("h", 0.5)]).validate(&specs).unwrap_err();
+    assert!(hard.contains("hard constraint"), "{hard}");
+
+    // Applied, only "a"'s maximum changes; the curriculum then rises from 0.1 to 0.9.
+    let applied = with(&[("a", 0.9)]).apply_p_max(specs.clone());
+    assert_eq!(applied[0], ConstraintSpec::soft("a", 0.1, 0.9));
+    assert_eq!(applied[1], specs[1]);
+    assert!((curriculum_p(&applied[0], 300, 1000, 0.6) - 0.5).abs() < 1e-6);
+    // With c = c_max / 2 after the curriculum, p = 0.9 / 2 (0.5 / 2 without the override).
+    let mut m = ConstraintManager::new(applied, CatConfig::default());
+    m.set_progress(1000, 1000);
+    let mut delta = [0.0f32; 2];
+    m.compute(&[2.0, 0.0, 1.0, 0.0], &mut delta);
+    close(&delta, &[0.9, 0.45]);
+}
+
+#[test]
 fn curriculum_schedule_values() {
     let s = ConstraintSpec::soft("c", 0.05, 0.9);
     let p = |it| curriculum_p(&s, it, 1000, 0.6);
