@@ -2,8 +2,10 @@
 //! its committed 4096-episode report within statistical tolerance: the first full run
 //! (`models/lunar-cpu/`) and the closest to the targets so far, a policy averaged
 //! with its mirror image (`models/experiments/arm-servo-pf-fine-mirror/`, TRAINING_LOG
-//! §30), and the most precise, which falls more often (`arm-servo-pf-mirror-trained/`, §31).
-//! The full evaluations stay out of CI.
+//! §30), the averaged actor trained on for 400 iterations (`arm-servo-pf-mirror-trained/`,
+//! §31), and for 800 more, the most precise, which falls more often than the closest
+//! (`arm-servo-pf-mirror-10000/`, a resumable checkpoint, §32). The full evaluations stay
+//! out of CI.
 
 use std::path::{Path, PathBuf};
 
@@ -28,17 +30,30 @@ fn committed_model_reproduces_its_report() {
 
 #[test]
 fn closest_model_reproduces_its_report() {
-    mirror_averaged_model_reproduces_its_report("models/experiments/arm-servo-pf-fine-mirror");
+    mirror_averaged_file_reproduces_its_report(
+        "models/experiments/arm-servo-pf-fine-mirror",
+        "policy.safetensors",
+    );
+}
+
+#[test]
+fn mirror_trained_model_reproduces_its_report() {
+    mirror_averaged_file_reproduces_its_report(
+        "models/experiments/arm-servo-pf-mirror-trained",
+        "policy.safetensors",
+    );
 }
 
 #[test]
 fn most_precise_model_reproduces_its_report() {
-    mirror_averaged_model_reproduces_its_report("models/experiments/arm-servo-pf-mirror-trained");
+    let dir = "models/experiments/arm-servo-pf-mirror-10000";
+    mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
 }
 
-fn mirror_averaged_model_reproduces_its_report(relative: &str) {
+/// `file` in the model folder `relative`, a policy file or a checkpoint (which is one too).
+fn mirror_averaged_file_reproduces_its_report(relative: &str, file: &str) {
     let dir = model_dir(relative);
-    let report = reproduces_its_report(&dir.join("policy.safetensors"), &dir.join("eval-4096"));
+    let report = reproduces_its_report(&dir.join(file), &dir.join("eval-4096"));
     assert!(
         report.mirror_averaged,
         "it runs averaged with its mirror image"
