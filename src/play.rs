@@ -46,17 +46,43 @@ pub enum ActionSource {
 pub struct DeltaModel {
     /// Running maximum violation c_max per constraint.
     pub running_max: Vec<f32>,
+    /// Final termination probability p_max per constraint (1 for hard ones).
+    pub p_max: Vec<f32>,
 }
 
 impl DeltaModel {
+    /// The model of a checkpoint or policy file whose running maxima are `running_max`, with
+    /// the p_max its training used: the constraint list in its `checkpoint` metadata (which
+    /// holds any `train.cat.p_max` of the run), else SPEC's (`P_RANGE`). Why: a replay's δ
+    /// should be the one the policy was trained under.
+    pub fn new(running_max: Vec<f32>, checkpoint_metadata: Option<&str>) -> Self {
+        let trained: Vec<(String, f32)> = checkpoint_metadata
+            .and_then(|m| serde_json::from_str::<serde_json::Value>(m).ok())
+            .and_then(|v| v["constraints"].as_array().cloned())
+            .unwrap_or_default()
+            .iter()
+            .filter_map(|c| Some((c["name"].as_str()?.to_string(), c["p_max"].as_f64()? as f32)))
+            .collect();
+        let p_max = CONSTRAINT_NAMES
+            .iter()
+            .enumerate()
+            .map(|(k, name)| match trained.iter().find(|(n, _)| n == name) {
+                _ if HARD[k] => 1.0,
+                Some(&(_, p)) => p,
+                None => P_RANGE[k].1,
+            })
+            .collect();
+        DeltaModel { running_max, p_max }
+    }
+
     /// δ = maxᵢ pᵢ·clip(cᵢ/c_maxᵢ, 0, 1) with each pᵢ at its final (max) value.
     pub fn delta(&self, violations: &[f32]) -> f32 {
         violations
             .iter()
             .zip(&self.running_max)
+            .zip(&self.p_max)
             .enumerate()
-            .map(|(k, (c, m))| {
-                let p = if HARD[k] { 1.0 } else { P_RANGE[k].1 };
+            .map(|(k, ((c, m), p))| {
                 if HARD[k] && *c > 0.0 {
                     1.0
                 } else if *m > 0.0 {
@@ -488,7 +514,7 @@ mod tests {
     fn delta_by_hand() {
         let mut running_max = vec![1.0; 11];
         running_max[2] = 4.0;
-        let d = DeltaModel { running_max };
+        let d = DeltaModel::new(running_max.clone(), None);
         let mut c = vec![0.0; 11];
         assert_eq!(d.delta(&c), 0.0);
         c[2] = 2.0; // joint_torque: p_max 0.25 · 2/4
@@ -497,5 +523,18 @@ mod tests {
         assert!((d.delta(&c) - 0.9).abs() < 1e-7);
         c[7] = 1e-3; // a hard constraint: δ = 1
         assert_eq!(d.delta(&c), 1.0);
+
+        // A run that raised joint_torque's p_max to 0.8 (`train.cat.p_max`): 0.8 · 2/4. A
+        // hard constraint listed with another p stays at 1.
+        let meta = r#"{"iteration": 3, "constraints": [
+            {"name": "joint_torque", "p_min": 0.05, "p_max": 0.8, "hard": false},
+            {"name": "fall", "p_min": 1.0, "p_max": 0.5, "hard": true}]}"#;
+        let d = DeltaModel::new(running_max, Some(meta));
+        assert_eq!(d.p_max[2], 0.8);
+        assert_eq!(d.p_max[7], 1.0);
+        assert_eq!(d.p_max[0], 0.9, "an unlisted constraint keeps SPEC's");
+        let mut c = vec![0.0; 11];
+        c[2] = 2.0;
+        assert!((d.delta(&c) - 0.4).abs() < 1e-7);
     }
 }

@@ -72,7 +72,7 @@ fn run(args: &Args) -> Result<(), String> {
             let delta = st
                 .get_f32("cat.running_max", None)
                 .ok()
-                .map(|running_max| DeltaModel { running_max });
+                .map(|running_max| DeltaModel::new(running_max, st.meta("checkpoint").ok()));
             (task, Some(policy), delta)
         }
         None => (TaskConfig::default(), None, None),
