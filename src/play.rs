@@ -11,6 +11,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
+use cat_rl::env::ConstraintSpec;
 use lunar_sim::config::JOINT_NAMES;
 use lunar_sim::env::task_shared;
 use lunar_sim::task::constraint::{CONSTRAINT_NAMES, HARD, P_RANGE};
@@ -56,19 +57,16 @@ impl DeltaModel {
     /// holds any `train.cat.p_max` of the run), else SPEC's (`P_RANGE`). Why: a replay's δ
     /// should be the one the policy was trained under.
     pub fn new(running_max: Vec<f32>, checkpoint_metadata: Option<&str>) -> Self {
-        let trained: Vec<(String, f32)> = checkpoint_metadata
+        let trained: Vec<ConstraintSpec> = checkpoint_metadata
             .and_then(|m| serde_json::from_str::<serde_json::Value>(m).ok())
-            .and_then(|v| v["constraints"].as_array().cloned())
-            .unwrap_or_default()
-            .iter()
-            .filter_map(|c| Some((c["name"].as_str()?.to_string(), c["p_max"].as_f64()? as f32)))
-            .collect();
+            .and_then(|mut v| serde_json::from_value(v["constraints"].take()).ok())
+            .unwrap_or_default();
         let p_max = CONSTRAINT_NAMES
             .iter()
             .enumerate()
-            .map(|(k, name)| match trained.iter().find(|(n, _)| n == name) {
+            .map(|(k, name)| match trained.iter().find(|c| c.name == *name) {
                 _ if HARD[k] => 1.0,
-                Some(&(_, p)) => p,
+                Some(c) => c.p_max,
                 None => P_RANGE[k].1,
             })
             .collect();

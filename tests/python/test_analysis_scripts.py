@@ -333,3 +333,19 @@ def test_orientation_by_turn_bands_and_shares_by_hand(tmp_path):
     )
     assert "behind over 0.6 m, |turn| 135-181°: 1 episodes, |turn| 160.0°, orientation 70.0°" in r.stdout
     assert "behind over 0.6 m, |turn| 45-135°" not in r.stdout
+
+
+def test_window_means_by_hand(tmp_path):
+    metrics = tmp_path / "metrics.csv"
+    # Windows of 2 from iteration 10: (0.1 + 0.3)/2 and 0.5; the empty and NaN cells are skipped.
+    metrics.write_text("iteration,rate,err\n10,0.1,\n11,0.3,2.0\n12,0.5,NaN\n")
+    run = subprocess.run(
+        [sys.executable, str(SCRIPTS / "window_means.py"), str(metrics), "rate", "err", "--window", "2"],
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.splitlines() == ["from\trate\terr", "10\t0.2\t2", "12\t0.5\tnan"]
+    script = str(SCRIPTS / "window_means.py")
+    bad = subprocess.run([sys.executable, script, str(metrics), "nope"], capture_output=True, text=True)
+    assert bad.returncode != 0 and "no column nope" in bad.stderr

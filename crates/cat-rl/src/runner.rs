@@ -705,10 +705,8 @@ impl<E: VecEnv> Runner<E> {
             serde_json::from_value(info["constraints"].clone())
                 .map_err(|e| RunnerError::File(FileError::Corrupt(format!("constraints: {e}"))))?;
         // The probabilities may change on a resume (`cat.p_max`); what is constrained may not.
-        let kinds = |s: &[crate::env::ConstraintSpec]| -> Vec<(String, bool)> {
-            s.iter().map(|c| (c.name.clone(), c.hard)).collect()
-        };
-        if kinds(&specs) != kinds(self.cat.specs()) {
+        let kind = |c: &crate::env::ConstraintSpec| (c.name.clone(), c.hard);
+        if !specs.iter().map(kind).eq(self.cat.specs().iter().map(kind)) {
             return Err(RunnerError::Mismatch(
                 "constraint list differs from the env's".into(),
             ));
