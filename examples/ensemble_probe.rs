@@ -56,6 +56,7 @@ fn main() {
         seed: 0,
         terrain: None,
         gravity: None,
+        stochastic: false,
     };
     let report = run_eval_actor(
         &opts,

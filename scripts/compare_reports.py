@@ -1,11 +1,12 @@
 """One line per eval report, paired with a base report on the same episodes (the TRAINING_LOG
 tables): the mean position error, its paired difference from the base with the standard
-error, the mean error for near (< 0.4 m) and far (> 1 m) targets, the mean orientation error,
-the share of episodes ended by a hard constraint, the mean joint power, then the share of
-the time each constraint is violated (over all steps of all episodes), and last the median,
-the shares within 4 cm and within 4 cm and 8.1°, the mean over targets beyond 0.9 m, and the
-targets behind the spawn heading (|bearing| ≥ 135°): their mean, their share of the summed
-error, and their paired difference from the base (TRAINING_LOG section 26).
+error, the mean error for near (< 0.4 m) and far (> 1 m) targets, the mean orientation error
+and its paired difference, the share of episodes ended by a hard constraint, the mean joint
+power, then the share of the time each constraint is violated (over all steps of all
+episodes), and last the median, the shares within 4 cm and within 4 cm and 8.1°, the mean
+over targets beyond 0.9 m, and the targets behind the spawn heading (|bearing| ≥ 135°):
+their mean, their share of the summed error, and their paired difference from the base
+(TRAINING_LOG section 26).
 
     python3 scripts/compare_reports.py REPORT_DIR [REPORT_DIR ...] [--base REPORT_DIR]
 
@@ -60,7 +61,8 @@ def summary_line(report: dict, base: dict, name: str) -> str:
     diff, se = paired_difference(pos, [e["position_error_m"] for e in paired])
     near = mean([e["position_error_m"] for e in episodes if e["target_distance_m"] < 0.4])
     far = mean([e["position_error_m"] for e in episodes if e["target_distance_m"] > 1.0])
-    rot = mean([e["orientation_error_deg"] for e in episodes])
+    rot = [e["orientation_error_deg"] for e in episodes]
+    rot_diff, rot_se = paired_difference(rot, [e["orientation_error_deg"] for e in paired])
     ended = 100 * mean([float(e["terminated"]) for e in episodes])
     power = report["summary"]["mean_joint_power_w"]  # the report's own (time-weighted) figure
     steps = sum(e["length"] for e in episodes)
@@ -69,7 +71,8 @@ def summary_line(report: dict, base: dict, name: str) -> str:
     return (
         f"{name}: {n} episodes, position {100 * mean(pos):.1f} cm (paired {100 * diff:+.1f} ± "
         f"{100 * se:.1f}), near / far {100 * near:.0f} / {100 * far:.0f} cm, orientation "
-        f"{rot:.1f}°, ended {ended:.1f} %, power {power:.1f} W\n    time violated, %: "
+        f"{mean(rot):.1f}° (paired {rot_diff:+.1f} ± {rot_se:.1f}), ended {ended:.1f} %, "
+        f"power {power:.1f} W\n    time violated, %: "
         + ", ".join(f"{k} {v:.3g}" for k, v in zip(names, time, strict=True))
         + "\n    "
         + shares_line(episodes, paired)

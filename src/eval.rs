@@ -1,7 +1,8 @@
 //! The paper's evaluation protocol (SPEC §7) for a trained policy.
 //!
 //! N environments run one episode each (10 s unless the policy's task config
-//! says otherwise) with the deterministic policy, targets sampled as in
+//! says otherwise) with the deterministic policy (its mean; `stochastic` samples
+//! it, as a diagnostic), targets sampled as in
 //! training, and domain randomisation and observation noise on. The EE errors
 //! are read at the last policy step of each episode. The report gives the error
 //! statistics, the time each constraint was violated, success rates and joint
@@ -15,6 +16,9 @@ use lunar_sim::env::EnvPool;
 use lunar_sim::task::constraint::{CONSTRAINT_NAMES, HARD, NUM_CONSTRAINTS};
 use lunar_sim::task::{EpisodeInfo, TaskConfig};
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
 use crate::plots;
@@ -36,6 +40,10 @@ pub struct EvalOptions {
     /// Gravity: `moon`, `mars`, `earth` or a magnitude in m/s²; `None` keeps the
     /// policy's training gravity.
     pub gravity: Option<String>,
+    /// Samples each action from the policy's Gaussian, μ + σ·z as in training, instead of
+    /// taking its mean. Not the paper's protocol: a diagnostic, to tell a change in what
+    /// training optimises (the noisy policy) from one in the mean alone (TRAINING_LOG §33).
+    pub stochastic: bool,
 }
 
 impl Default for EvalOptions {
@@ -46,6 +54,7 @@ impl Default for EvalOptions {
             seed: 0,
             terrain: None,
             gravity: None,
+            stochastic: false,
         }
     }
 }
@@ -268,8 +277,38 @@ pub fn run_eval(
     }
     let (mut policy, task) = load_lunar_policy(&opts.checkpoint, opts.num_envs)?;
     let mirror_averaged = policy.mirror().is_some();
-    let mut act = |obs: &[f32]| policy.act(obs).to_vec();
-    run_eval_actor(opts, task, &mut act, mirror_averaged, progress)
+    let sigma: Vec<f32> = policy
+        .network()
+        .0
+        .log_std()
+        .iter()
+        .map(|l| l.exp())
+        .collect();
+    // Its own stream, so that the envs' draws (targets, spawns, noise) stay those of the
+    // deterministic evaluation with the same seed and the reports pair episode by episode.
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed ^ STOCHASTIC_ACTION_STREAM);
+    let stochastic = opts.stochastic;
+    let mut act = |obs: &[f32]| {
+        let mut actions = policy.act(obs).to_vec();
+        if stochastic {
+            add_action_noise(&mut actions, &sigma, &mut rng);
+        }
+        actions
+    };
+    rollout_report(opts, task, &mut act, mirror_averaged, progress)
+}
+
+/// Mixed into the seed of `--stochastic`'s action noise.
+const STOCHASTIC_ACTION_STREAM: u64 = 0x5EED_AC71_0000_0001;
+
+/// Adds σ_j·z, z ~ N(0, 1), to action j of every row of `actions` (`rows × σ.len()`).
+pub fn add_action_noise(actions: &mut [f32], sigma: &[f32], rng: &mut impl Rng) {
+    for row in actions.chunks_exact_mut(sigma.len()) {
+        for (a, s) in row.iter_mut().zip(sigma) {
+            let z: f32 = StandardNormal.sample(rng);
+            *a += s * z;
+        }
+    }
 }
 
 /// Runs the protocol with any actor (`act`: `num_envs × obs_dim` observations in, actions
@@ -278,7 +317,7 @@ pub fn run_eval(
 /// `opts.checkpoint` only labels the report.
 pub fn run_eval_actor(
     opts: &EvalOptions,
-    mut task: TaskConfig,
+    task: TaskConfig,
     act: &mut dyn FnMut(&[f32]) -> Vec<f32>,
     mirror_averaged: bool,
     progress: &mut dyn FnMut(usize, usize),
@@ -286,6 +325,21 @@ pub fn run_eval_actor(
     if opts.num_envs == 0 {
         return Err("num_envs must be at least 1".into());
     }
+    if opts.stochastic {
+        // The noise is run_eval's, drawn with the policy's σ; another actor brings its own.
+        return Err("stochastic actions need a policy file (run_eval), not an actor".into());
+    }
+    rollout_report(opts, task, act, mirror_averaged, progress)
+}
+
+/// The episodes of `act` on `task` under `opts`, as a report.
+fn rollout_report(
+    opts: &EvalOptions,
+    mut task: TaskConfig,
+    act: &mut dyn FnMut(&[f32]) -> Vec<f32>,
+    mirror_averaged: bool,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<EvalReport, String> {
     override_world(&mut task, opts.terrain.as_deref(), opts.gravity.as_deref())?;
     // The protocol samples the full target range, one target per episode, whatever
     // curriculum or resampling trained the policy.
@@ -352,6 +406,7 @@ impl EvalReport {
         serde_json::json!({
             "checkpoint": self.options.checkpoint.display().to_string(),
             "mirror_averaged": self.mirror_averaged,
+            "stochastic_actions": self.options.stochastic,
             "num_envs": self.options.num_envs,
             "seed": self.options.seed,
             "terrain": t.world.terrain.preset.name(),
@@ -383,7 +438,7 @@ impl EvalReport {
             "Policy `{}`{}; {} episodes of {} s (seed {}) on the `{}` terrain at {} m/s²; \
              policy step {} s; observation noise {}, domain randomisation {}. \
              Errors are read at the last policy step of each episode. \
-             The rollout took {:.0} s.\n\n",
+             The rollout took {:.0} s.{}\n\n",
             self.options.checkpoint.display(),
             if self.mirror_averaged {
                 " (averaged with its mirror image)"
@@ -399,6 +454,12 @@ impl EvalReport {
             on_off(t.noise.enabled),
             on_off(t.randomization.enabled),
             self.wall_s,
+            if self.options.stochastic {
+                " **Actions sampled from the policy's Gaussian, as in training \
+                 (`--stochastic`): not the paper's protocol, which takes its mean.**"
+            } else {
+                ""
+            },
         );
         md += "| | ours | paper |\n|---|---|---|\n";
         md += &format!(

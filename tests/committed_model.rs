@@ -84,6 +84,7 @@ fn reproduces_its_report(policy: &Path, report_dir: &Path) -> EvalReport {
         seed: committed["seed"].as_u64().expect("seed"),
         terrain: None,
         gravity: None,
+        stochastic: false,
     };
     let report = run_eval(&opts, &mut |_, _| {}).expect("the committed policy evaluates");
     let ours = report.summary();

@@ -702,6 +702,7 @@ fn evaluate<'py>(
         seed: seed.map(seed_arg).transpose()?.unwrap_or(0),
         terrain,
         gravity,
+        stochastic: false,
     };
     let json = py
         .detach(|| -> Result<String, String> {

@@ -36,6 +36,10 @@ struct Args {
     /// Report folder.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Sample actions from the policy's Gaussian, as in training (a diagnostic; the paper's
+    /// protocol takes the mean).
+    #[arg(long)]
+    stochastic: bool,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -52,6 +56,7 @@ fn run(args: &Args) -> Result<(), String> {
         seed: args.seed,
         terrain: args.terrain.clone(),
         gravity: args.gravity.clone(),
+        stochastic: args.stochastic,
     };
     let out = args.out.clone().unwrap_or_else(|| {
         args.checkpoint

@@ -43,7 +43,9 @@ def compare(*args: str) -> subprocess.CompletedProcess:
 
 def test_compare_reports_by_hand(tmp_path):
     distances = [0.3, 0.8, 1.2, 1.4]
-    base = write_report(tmp_path / "base", [episode(d, 1.0) for d in distances] + [episode(0.5, 9.0)])
+    base = write_report(
+        tmp_path / "base", [episode(d, 1.0, rot=30.0) for d in distances] + [episode(0.5, 9.0)]
+    )
     ours = write_report(
         tmp_path / "ours",
         [
@@ -60,8 +62,11 @@ def test_compare_reports_by_hand(tmp_path):
     # -90, -70, -50, -30, mean -60, sample std sqrt(2000/3) = 25.82, standard error 12.91.
     # Near (< 0.4 m): 10 cm; far (> 1 m): 50 and 70, mean 60. Orientation mean 50°. One of four
     # ended: 25 %. 300 steps in all: joint_position 14 of them (4.67 %), fall 1 (0.333 %).
+    # Orientation against the base's 30° each: -10, 10, 30, 50, mean 20, sample std
+    # sqrt(2000/3) = 25.82, standard error 12.91.
     assert "4 episodes, position 40.0 cm (paired -60.0 ± 12.9)" in r.stdout
-    assert "near / far 10 / 60 cm, orientation 50.0°, ended 25.0 %, power 12.5 W" in r.stdout
+    assert "near / far 10 / 60 cm, orientation 50.0° (paired +20.0 ± 12.9), ended 25.0 %" in r.stdout
+    assert "ended 25.0 %, power 12.5 W" in r.stdout
     assert "joint_position 4.67, fall 0.333" in r.stdout
 
 
