@@ -54,9 +54,7 @@ fn main() {
         checkpoint: PathBuf::from(format!("ensemble of {}", paths.join(", "))),
         num_envs: envs,
         seed: 0,
-        terrain: None,
-        gravity: None,
-        stochastic: false,
+        ..EvalOptions::default()
     };
     let report = run_eval_actor(
         &opts,

@@ -1,7 +1,7 @@
 //! The paper's evaluation protocol (SPEC §7) for a trained policy.
 //!
 //! N environments run one episode each (10 s unless the policy's task config
-//! says otherwise) with the deterministic policy (its mean; `stochastic` samples
+//! says otherwise) with the deterministic policy (its mean; `action_noise` samples
 //! it, as a diagnostic), targets sampled as in
 //! training, and domain randomisation and observation noise on. The EE errors
 //! are read at the last policy step of each episode. The report gives the error
@@ -11,7 +11,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use lunar_sim::config::Gravity;
+use lunar_sim::config::{Gravity, NUM_LEG_JOINTS};
 use lunar_sim::env::EnvPool;
 use lunar_sim::task::constraint::{CONSTRAINT_NAMES, HARD, NUM_CONSTRAINTS};
 use lunar_sim::task::{EpisodeInfo, TaskConfig};
@@ -40,10 +40,76 @@ pub struct EvalOptions {
     /// Gravity: `moon`, `mars`, `earth` or a magnitude in m/s²; `None` keeps the
     /// policy's training gravity.
     pub gravity: Option<String>,
-    /// Samples each action from the policy's Gaussian, μ + σ·z as in training, instead of
-    /// taking its mean. Not the paper's protocol: a diagnostic, to tell a change in what
-    /// training optimises (the noisy policy) from one in the mean alone (TRAINING_LOG §33).
-    pub stochastic: bool,
+    /// Which actions to sample from the policy's Gaussian, μ + σ·z as in training, instead
+    /// of taking its mean. Not the paper's protocol: a diagnostic, to tell a change in what
+    /// training optimises (the noisy policy) from one in the mean alone, and which part's
+    /// noise costs what (TRAINING_LOG §33–34).
+    pub action_noise: ActionNoise,
+}
+
+/// The actions that `eval` samples instead of taking the policy's mean.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ActionNoise {
+    /// None: the paper's protocol.
+    #[default]
+    Off,
+    /// All 18, as in training.
+    All,
+    /// The 12 leg actions only; the arm's take the mean.
+    Legs,
+    /// The 6 arm actions only; the legs' take the mean.
+    Arm,
+}
+
+impl ActionNoise {
+    /// Its name on the command line and in `report.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ActionNoise::Off => "off",
+            ActionNoise::All => "all",
+            ActionNoise::Legs => "legs",
+            ActionNoise::Arm => "arm",
+        }
+    }
+
+    /// σ of each action for this choice: `sigma` where sampled, 0 where the mean is taken.
+    /// Why zeros and not fewer draws: every action still draws its z, so a leg-only run's
+    /// leg noise is the all-action run's, and the three reports pair.
+    pub fn sigma_mask(self, sigma: &[f32]) -> Vec<f32> {
+        sigma
+            .iter()
+            .enumerate()
+            .map(|(j, &s)| {
+                let leg = j < NUM_LEG_JOINTS;
+                let on = match self {
+                    ActionNoise::Off => false,
+                    ActionNoise::All => true,
+                    ActionNoise::Legs => leg,
+                    ActionNoise::Arm => !leg,
+                };
+                if on {
+                    s
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    }
+}
+
+impl std::str::FromStr for ActionNoise {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "off" => Ok(ActionNoise::Off),
+            "all" => Ok(ActionNoise::All),
+            "legs" => Ok(ActionNoise::Legs),
+            "arm" => Ok(ActionNoise::Arm),
+            other => Err(format!(
+                "action noise `{other}`: expected off, all, legs or arm"
+            )),
+        }
+    }
 }
 
 impl Default for EvalOptions {
@@ -54,7 +120,7 @@ impl Default for EvalOptions {
             seed: 0,
             terrain: None,
             gravity: None,
-            stochastic: false,
+            action_noise: ActionNoise::Off,
         }
     }
 }
@@ -284,10 +350,11 @@ pub fn run_eval(
         .iter()
         .map(|l| l.exp())
         .collect();
+    let sigma = opts.action_noise.sigma_mask(&sigma);
     // Its own stream, so that the envs' draws (targets, spawns, noise) stay those of the
     // deterministic evaluation with the same seed and the reports pair episode by episode.
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed ^ STOCHASTIC_ACTION_STREAM);
-    let stochastic = opts.stochastic;
+    let stochastic = opts.action_noise != ActionNoise::Off;
     let mut act = |obs: &[f32]| {
         let mut actions = policy.act(obs).to_vec();
         if stochastic {
@@ -296,6 +363,21 @@ pub fn run_eval(
         actions
     };
     rollout_report(opts, task, &mut act, mirror_averaged, progress)
+}
+
+/// The report's sentence on sampled actions, empty under the paper's protocol.
+fn stochastic_note(noise: ActionNoise) -> String {
+    let which = match noise {
+        ActionNoise::Off => return String::new(),
+        ActionNoise::All => "Actions",
+        ActionNoise::Legs => "The leg actions (the arm's take the mean)",
+        ActionNoise::Arm => "The arm actions (the legs' take the mean)",
+    };
+    format!(
+        " **{which} sampled from the policy's Gaussian, as in training \
+         (`--stochastic {}`): not the paper's protocol, which takes its mean.**",
+        noise.name()
+    )
 }
 
 /// Mixed into the seed of `--stochastic`'s action noise.
@@ -325,7 +407,7 @@ pub fn run_eval_actor(
     if opts.num_envs == 0 {
         return Err("num_envs must be at least 1".into());
     }
-    if opts.stochastic {
+    if opts.action_noise != ActionNoise::Off {
         // The noise is run_eval's, drawn with the policy's σ; another actor brings its own.
         return Err("stochastic actions need a policy file (run_eval), not an actor".into());
     }
@@ -406,7 +488,8 @@ impl EvalReport {
         serde_json::json!({
             "checkpoint": self.options.checkpoint.display().to_string(),
             "mirror_averaged": self.mirror_averaged,
-            "stochastic_actions": self.options.stochastic,
+            "stochastic_actions": self.options.action_noise != ActionNoise::Off,
+            "action_noise": self.options.action_noise.name(),
             "num_envs": self.options.num_envs,
             "seed": self.options.seed,
             "terrain": t.world.terrain.preset.name(),
@@ -454,12 +537,7 @@ impl EvalReport {
             on_off(t.noise.enabled),
             on_off(t.randomization.enabled),
             self.wall_s,
-            if self.options.stochastic {
-                " **Actions sampled from the policy's Gaussian, as in training \
-                 (`--stochastic`): not the paper's protocol, which takes its mean.**"
-            } else {
-                ""
-            },
+            stochastic_note(self.options.action_noise),
         );
         md += "| | ours | paper |\n|---|---|---|\n";
         md += &format!(

@@ -88,9 +88,7 @@ fn reproduces_its_report(policy: &Path, report_dir: &Path) -> EvalReport {
         checkpoint: policy.to_path_buf(),
         num_envs: 64,
         seed: committed["seed"].as_u64().expect("seed"),
-        terrain: None,
-        gravity: None,
-        stochastic: false,
+        ..EvalOptions::default()
     };
     let report = run_eval(&opts, &mut |_, _| {}).expect("the committed policy evaluates");
     let ours = report.summary();

@@ -14,7 +14,7 @@
 
 use std::path::{Path, PathBuf};
 
-use lunar_cat::eval::{run_eval, EvalOptions};
+use lunar_cat::eval::{run_eval, ActionNoise, EvalOptions};
 use lunar_cat::policy_file::{load_lunar_policy, mirror_averaged};
 use lunar_cat::training::{
     iteration_message, plan_message, run_training, TrainOptions, TrainPlan, TrainProgress,
@@ -702,7 +702,7 @@ fn evaluate<'py>(
         seed: seed.map(seed_arg).transpose()?.unwrap_or(0),
         terrain,
         gravity,
-        stochastic: false,
+        action_noise: ActionNoise::Off,
     };
     let json = py
         .detach(|| -> Result<String, String> {

@@ -13,7 +13,7 @@ use std::path::PathBuf;
 
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
-use lunar_cat::eval::{run_eval, EvalOptions};
+use lunar_cat::eval::{run_eval, ActionNoise, EvalOptions};
 
 #[derive(Parser)]
 #[command(about = "Evaluate a lunar_cat policy: EE errors, constraint violation time, figures")]
@@ -37,9 +37,10 @@ struct Args {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Sample actions from the policy's Gaussian, as in training (a diagnostic; the paper's
-    /// protocol takes the mean).
-    #[arg(long)]
-    stochastic: bool,
+    /// protocol takes the mean): all of them (`--stochastic` alone), or only the legs' or
+    /// the arm's (`--stochastic legs`, `--stochastic arm`).
+    #[arg(long, num_args = 0..=1, default_missing_value = "all", value_name = "all|legs|arm")]
+    stochastic: Option<ActionNoise>,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -56,7 +57,7 @@ fn run(args: &Args) -> Result<(), String> {
         seed: args.seed,
         terrain: args.terrain.clone(),
         gravity: args.gravity.clone(),
-        stochastic: args.stochastic,
+        action_noise: args.stochastic.unwrap_or_default(),
     };
     let out = args.out.clone().unwrap_or_else(|| {
         args.checkpoint

@@ -7,8 +7,8 @@
 use crate::env::SignedPermutation;
 use crate::storage::RolloutStorage;
 use policy::{
-    average_with_mirror, clip_grad_norm, gaussian_entropy, gaussian_log_prob, ActorCritic,
-    ActorCriticWorkspace, Adam, AdamConfig, Real,
+    average_with_mirror, clip_grad_norm, gaussian_entropy_except, gaussian_log_prob_except,
+    ActorCritic, ActorCriticWorkspace, Adam, AdamConfig, Real,
 };
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -79,6 +79,16 @@ pub struct PpoConfig {
     /// passes grew apart and the policy fell more (§30), so it is off by default; with
     /// [`PpoConfig::symmetry_coef`] > 0 beside it, a pull draws the passes together.
     pub mirror_averaged_actor: bool,
+    /// Actions that the update leaves alone, as indices into the action vector: they are
+    /// left out of the log-probability (so of the ratio and the KL) and of the entropy, and
+    /// their mean and σ get no gradient (the mirror-averaged actor's pull leaves them out too;
+    /// the plain actor's symmetry loss does not). The rollout still samples them. Empty, the default,
+    /// learns every action. Why: with `arm_residual_scale` 0 the lunar arm's six actions move
+    /// nothing (`eval --stochastic arm` gives the mean's episodes to the last digit), yet
+    /// their noise, at σ 1, entered every ratio: it clipped samples and weighted them at
+    /// random, fed the shared layers noise, and took a share of the KL that sets the step
+    /// (models/TRAINING_LOG.md, section 34).
+    pub frozen_actions: Vec<usize>,
 }
 
 impl Default for PpoConfig {
@@ -101,6 +111,7 @@ impl Default for PpoConfig {
             adam: AdamConfig::default(),
             symmetry_coef: 0.0,
             mirror_averaged_actor: false,
+            frozen_actions: Vec::new(),
         }
     }
 }
@@ -241,8 +252,13 @@ pub fn ppo_loss_and_grad<T: Real>(
                 let rows_of = ws.pull.chunks_mut(a).zip(reflected.chunks(a));
                 for (i, (r, m)) in rows_of.take(rows).enumerate() {
                     action_mirror.apply(m, r);
-                    for (x, plain) in r.iter_mut().zip(&ws.mu[i * a..(i + 1) * a]) {
-                        *x -= *plain;
+                    let plain = &ws.mu[i * a..(i + 1) * a];
+                    for (d, (x, p)) in r.iter_mut().zip(plain).enumerate() {
+                        *x = if cfg.frozen_actions.contains(&d) {
+                            T::ZERO
+                        } else {
+                            *x - *p
+                        };
                         pull_sum += (*x * *x).to_f64();
                     }
                 }
@@ -265,6 +281,7 @@ pub fn ppo_loss_and_grad<T: Real>(
         old_sigma[d] = mb.old_log_std[d].exp();
     }
     let (log_std, inv_var, old_sigma) = (&*log_std, &*inv_var, &*old_sigma);
+    let frozen = &cfg.frozen_actions[..];
     let eps = T::from_f64(cfg.clip_param);
     let (lo, hi) = (T::ONE - eps, T::ONE + eps);
     let inv_n = T::from_f64(1.0 / rows as f64);
@@ -277,7 +294,7 @@ pub fn ppo_loss_and_grad<T: Real>(
     for i in 0..rows {
         let act = &mb.actions[i * a..(i + 1) * a];
         let mu = &ws.mu[i * a..(i + 1) * a];
-        let logp = gaussian_log_prob(act, mu, log_std);
+        let logp = gaussian_log_prob_except(act, mu, log_std, frozen);
         let ratio = (logp - mb.old_log_prob[i]).exp();
         let adv = mb.advantages[i];
         let s1 = -adv * ratio;
@@ -294,6 +311,10 @@ pub fn ppo_loss_and_grad<T: Real>(
         };
         let dmu = &mut ws.d_mu[i * a..(i + 1) * a];
         for d in 0..a {
+            if frozen.contains(&d) {
+                dmu[d] = T::ZERO;
+                continue;
+            }
             let diff = act[d] - mu[d];
             dmu[d] = d_logp * diff * inv_var[d];
             ws.d_ls[d] += d_logp * (diff * diff * inv_var[d] - T::ONE);
@@ -328,12 +349,16 @@ pub fn ppo_loss_and_grad<T: Real>(
         };
         ws.d_v[i] = vcoef * dv * inv_n;
     }
-    let entropy = gaussian_entropy(log_std).to_f64();
+    let entropy = gaussian_entropy_except(log_std, frozen).to_f64();
     let ecoef = T::from_f64(cfg.entropy_coef);
     {
         let (_, g_ls, _) = ac.grads_mut();
         for d in 0..a {
-            g_ls[d] = ws.d_ls[d] - ecoef;
+            g_ls[d] = if frozen.contains(&d) {
+                T::ZERO
+            } else {
+                ws.d_ls[d] - ecoef
+            };
         }
     }
     let (mut d_mu, d_v) = (std::mem::take(&mut ws.d_mu), std::mem::take(&mut ws.d_v));

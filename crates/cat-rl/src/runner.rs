@@ -8,8 +8,8 @@ use crate::ppo::{Ppo, PpoConfig};
 use crate::storage::RolloutStorage;
 use policy::io::{policy_from_safetensors, policy_to_safetensors, FileError, SafeTensors, Tensor};
 use policy::{
-    average_with_mirror, gaussian_log_prob, ActorCritic, ActorCriticConfig, ActorCriticWorkspace,
-    PolicyMirror, RunningNorm,
+    average_with_mirror, gaussian_log_prob_except, ActorCritic, ActorCriticConfig,
+    ActorCriticWorkspace, PolicyMirror, RunningNorm,
 };
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -44,6 +44,16 @@ pub struct TrainConfig {
     /// did not clean the arm on its own, as the mean chatters too (models/TRAINING_LOG.md,
     /// section 15).
     pub max_std: Vec<f64>,
+    /// Where `max_std` goes over `max_std_ramp`: empty for no schedule, or as many values as
+    /// `max_std`. The bound moves geometrically (by the same factor each iteration) from
+    /// `max_std` at the ramp's first iteration to these at its last, and stays there. Why: a
+    /// policy is evaluated by its mean, and PPO optimises the noisy policy; with the legs' σ at
+    /// 0.26–0.40 the noisy policy ended three times as many episodes as its mean, and capping a
+    /// σ at once set training back (models/TRAINING_LOG.md, sections 33–34).
+    pub max_std_final: Vec<f64>,
+    /// The iterations `[first, last]` over which the bound goes from `max_std` to
+    /// `max_std_final` (absolute, so a resumed run keeps its schedule).
+    pub max_std_ramp: [usize; 2],
     /// Factor on the reward that PPO sees (after CaT's penalties and 1 − δ), 1 by default.
     /// Why: Isaac Lab multiplies every reward by the policy step (0.02 s at decimation 4),
     /// and rsl_rl's defaults assume returns of that size: the value clip (±`clip_param`) is
@@ -66,6 +76,28 @@ pub struct TrainConfig {
     pub checkpoint_path: Option<PathBuf>,
 }
 
+impl TrainConfig {
+    /// The bound on σ of `max_std`'s entry `k` at iteration `iteration`, with the schedule
+    /// (`max_std_final`, `max_std_ramp`) applied: `max_std[k]` up to the ramp's first
+    /// iteration, `max_std_final[k]` from its last, and geometric in between. Panics if
+    /// `k` is not an entry of `max_std`.
+    pub fn std_bound(&self, k: usize, iteration: usize) -> f64 {
+        let from = self.max_std[k];
+        let Some(&to) = self.max_std_final.get(k) else {
+            return from;
+        };
+        let [first, last] = self.max_std_ramp;
+        let t = if last > first {
+            (iteration.saturating_sub(first) as f64 / (last - first) as f64).min(1.0)
+        } else if iteration >= last {
+            1.0
+        } else {
+            0.0
+        };
+        (from.ln() * (1.0 - t) + to.ln() * t).exp()
+    }
+}
+
 impl Default for TrainConfig {
     fn default() -> Self {
         TrainConfig {
@@ -76,6 +108,8 @@ impl Default for TrainConfig {
             critic_hidden: vec![512, 256, 128],
             init_std: 1.0,
             max_std: Vec::new(),
+            max_std_final: Vec::new(),
+            max_std_ramp: [0, 0],
             reward_scale: 1.0,
             obs_normalization: true,
             obs_clip: 5.0,
@@ -261,6 +295,30 @@ impl<E: VecEnv> Runner<E> {
         if !cfg.max_std.iter().all(|&m| positive(m)) {
             return bad("max_std values must be > 0".into());
         }
+        if let Some(&d) = cfg.ppo.frozen_actions.iter().find(|&&d| d >= a) {
+            return bad(format!(
+                "ppo.frozen_actions lists action {d}; the env has {a} (0 to {})",
+                a - 1
+            ));
+        }
+        if !cfg.max_std_final.is_empty() {
+            if cfg.max_std_final.len() != cfg.max_std.len() {
+                return bad(format!(
+                    "max_std_final has {} values and max_std {}: give as many",
+                    cfg.max_std_final.len(),
+                    cfg.max_std.len()
+                ));
+            }
+            if !cfg.max_std_final.iter().all(|&m| positive(m)) {
+                return bad("max_std_final values must be > 0".into());
+            }
+            let [first, last] = cfg.max_std_ramp;
+            if first >= last {
+                return bad(format!(
+                    "max_std_ramp [{first}, {last}]: the first iteration must come before the last"
+                ));
+            }
+        }
         if !positive(cfg.reward_scale) || !cfg.reward_scale.is_finite() {
             return bad(format!(
                 "reward_scale {} must be finite and > 0",
@@ -365,7 +423,7 @@ impl<E: VecEnv> Runner<E> {
         &self.storage
     }
 
-    /// Clamps the log-std to `ln max_std` (per action, or one bound for all).
+    /// Clamps the log-std to ln of the bound at this iteration (per action, or one for all).
     fn bound_std(&mut self) {
         let bounds = &self.cfg.max_std;
         if bounds.is_empty() {
@@ -374,8 +432,8 @@ impl<E: VecEnv> Runner<E> {
         let start = self.ac.log_std_offset();
         let a = self.env.action_dim();
         for (d, l) in self.ac.params[start..start + a].iter_mut().enumerate() {
-            let cap = (bounds[d.min(bounds.len() - 1)].ln()) as f32;
-            *l = l.min(cap);
+            let cap = self.cfg.std_bound(d.min(bounds.len() - 1), self.iteration);
+            *l = l.min(cap.ln() as f32);
         }
     }
 
@@ -457,7 +515,8 @@ impl<E: VecEnv> Runner<E> {
                     let z: f32 = StandardNormal.sample(&mut self.rng);
                     act[j] = mu[j] + sigma[j] * z;
                 }
-                self.storage.log_probs[rows.start + e] = gaussian_log_prob(act, mu, log_std);
+                self.storage.log_probs[rows.start + e] =
+                    gaussian_log_prob_except(act, mu, log_std, &self.cfg.ppo.frozen_actions);
             }
             self.storage.actions[rows.start * a..rows.end * a].copy_from_slice(&self.actions);
             policy_s += tp.elapsed().as_secs_f64();

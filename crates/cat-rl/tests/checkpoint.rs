@@ -283,6 +283,100 @@ fn max_std_bounds_the_action_noise_from_the_first_rollout() {
 }
 
 #[test]
+fn max_std_ramp_lowers_the_bound_geometrically_over_its_iterations() {
+    // The first action's bound goes from 1 to 0.25 over iterations 1..=3: by hand 1, 1,
+    // √(1 · 0.25) = 0.5, 0.25, then stays; the second's stays at 8.
+    let c = TrainConfig {
+        init_std: 4.0,
+        max_std: vec![1.0, 8.0],
+        max_std_final: vec![0.25, 8.0],
+        max_std_ramp: [1, 3],
+        ..cfg(3)
+    };
+    let by_hand = [1.0, 1.0, 0.5, 0.25, 0.25, 0.25];
+    for (it, want) in by_hand.iter().enumerate() {
+        assert!((c.std_bound(0, it) - want).abs() < 1e-12, "iteration {it}");
+        assert!((c.std_bound(1, it) - 8.0).abs() < 1e-12);
+    }
+    // Each rollout's σ is within the bound, and on it where the bound has just fallen
+    // (σ₀ = 4 is above every bound; an update moves σ by far less than a factor of 2).
+    let mut r = Runner::new(PointMass::new(16, false), c.clone()).unwrap();
+    for (it, &want) in by_hand.iter().enumerate() {
+        r.step_iteration().unwrap();
+        let got = r.storage().log_std[0].exp() as f64;
+        assert!(
+            got <= want * (1.0 + 1e-6),
+            "iteration {it}: σ {got} over {want}"
+        );
+        if it == 0 || want < by_hand[it - 1] {
+            assert!(
+                (got - want).abs() < 1e-6,
+                "iteration {it}: σ {got}, bound {want}"
+            );
+        }
+    }
+    // Bad schedules are clear config errors.
+    for (bad, word) in [
+        (
+            TrainConfig {
+                max_std_final: vec![0.5],
+                ..c.clone()
+            },
+            "max_std_final",
+        ),
+        (
+            TrainConfig {
+                max_std_final: vec![0.0, 1.0],
+                ..c.clone()
+            },
+            "max_std_final",
+        ),
+        (
+            TrainConfig {
+                max_std_ramp: [3, 3],
+                ..c.clone()
+            },
+            "max_std_ramp",
+        ),
+    ] {
+        let e = config_error(bad);
+        assert!(e.contains(word), "{e}");
+    }
+}
+
+#[test]
+fn frozen_actions_keep_their_sigma_and_leave_the_rollouts_log_prob() {
+    let mut c = cfg(3);
+    c.ppo.frozen_actions = vec![1];
+    let mut r = Runner::new(PointMass::new(16, false), c).unwrap();
+    let ls1 = r.ac.log_std()[1];
+    for _ in 0..3 {
+        r.step_iteration().unwrap();
+    }
+    // From a fresh optimiser its σ never moves (its gradient is 0); the other's does.
+    assert_eq!(r.ac.log_std()[1], ls1);
+    assert_ne!(r.ac.log_std()[0], 0.0);
+    // The stored log-probabilities are of action 0 alone.
+    let st = r.storage();
+    for k in 0..8 {
+        let (act, mu) = (&st.actions[2 * k..2 * k + 2], &st.mu[2 * k..2 * k + 2]);
+        let want = policy::gaussian_log_prob_except(act, mu, &st.log_std, &[1]);
+        assert_eq!(st.log_probs[k], want);
+        assert_ne!(
+            st.log_probs[k],
+            policy::gaussian_log_prob(act, mu, &st.log_std)
+        );
+    }
+    let mut bad = cfg(3);
+    bad.ppo.frozen_actions = vec![2];
+    let e = config_error(bad);
+    assert!(
+        e.contains("frozen_actions") && e.contains("action 2"),
+        "{e}"
+    );
+}
+
+#[test]
 fn reward_scale_scales_what_ppo_sees_and_not_the_logged_reward() {
     // 16 steps of 32-step episodes: no time-out in the first rollout, so every stored
     // reward is the scaled one (a power of two keeps the f32 product exact).

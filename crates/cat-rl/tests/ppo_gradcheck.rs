@@ -7,7 +7,10 @@ use cat_rl::{
     ppo_loss_and_grad, symmetry_loss_and_grad, MiniBatch, PpoConfig, PpoWorkspace,
     SignedPermutation,
 };
-use policy::{gaussian_log_prob, ActorCritic, ActorCriticConfig};
+use policy::{
+    gaussian_entropy_except, gaussian_log_prob, gaussian_log_prob_except, ActorCritic,
+    ActorCriticConfig,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -91,6 +94,7 @@ fn mb<'a, T>(b: &'a BatchT<T>) -> MiniBatch<'a, T> {
     }
 }
 
+#[derive(Clone)]
 struct BatchT<T> {
     rows: usize,
     obs: Vec<T>,
@@ -380,6 +384,29 @@ fn mirror_averaged_actor_gradient_matches_finite_differences() {
     assert_same_grads(&g_same, &ac.grads);
 }
 
+/// By hand: the mean over rows of Σ_{d in dims} (M_a μ(M_o s) − μ(s))_d², with
+/// (M_a y)_d = sign_d · y[source_d], for 3 actions.
+fn pull_by_hand(
+    ac: &mut ActorCritic<f64>,
+    obs: &[f64],
+    mirrored_obs: &[f64],
+    mirror: &SignedPermutation,
+    dims: &[usize],
+) -> f64 {
+    let rows = obs.len() / 4;
+    let mut aws = ac.workspace(rows);
+    let mu = ac.actor_forward(obs, rows, &mut aws).to_vec();
+    let reflected = ac.actor_forward(mirrored_obs, rows, &mut aws).to_vec();
+    let mut sum = 0.0f64;
+    for (m, y) in mu.chunks(3).zip(reflected.chunks(3)) {
+        for &d in dims {
+            let r = f64::from(mirror.sign[d]) * y[mirror.source[d]] - m[d];
+            sum += r * r;
+        }
+    }
+    sum / rows as f64
+}
+
 #[test]
 fn mirror_averaged_actor_pull_matches_hand_and_finite_differences() {
     let (mut ac, b64, mirrored_obs) = make_with_mirrored(16);
@@ -398,18 +425,7 @@ fn mirror_averaged_actor_pull_matches_hand_and_finite_differences() {
     let without = ppo_loss_and_grad(&mut ac, &batch, &averaged, &mut ws);
     let with = ppo_loss_and_grad(&mut ac, &batch, &cfg, &mut ws);
     let g = ac.grads.clone();
-    // By hand: λ · mean over rows of ‖M_a μ(M_o s) − μ(s)‖², (M_a y)_d = sign_d · y[source_d].
-    let mut aws = ac.workspace(rows);
-    let mu = ac.actor_forward(&b64.obs, rows, &mut aws).to_vec();
-    let reflected = ac.actor_forward(&mirrored_obs, rows, &mut aws).to_vec();
-    let mut sum = 0.0f64;
-    for (m, y) in mu.chunks(3).zip(reflected.chunks(3)) {
-        for d in 0..3 {
-            let r = f64::from(cycle.sign[d]) * y[cycle.source[d]] - m[d];
-            sum += r * r;
-        }
-    }
-    let by_hand = 0.3 * sum / rows as f64;
+    let by_hand = 0.3 * pull_by_hand(&mut ac, &b64.obs, &mirrored_obs, &cycle, &[0, 1, 2]);
     assert!(by_hand > 1e-3, "{by_hand}");
     assert!(
         (with.symmetry - by_hand).abs() < 1e-12,
@@ -435,4 +451,121 @@ fn mirror_averaged_actor_pull_matches_hand_and_finite_differences() {
     let free = ppo_loss_and_grad(&mut ac, &same, &averaged, &mut ws);
     assert!(pulled.symmetry.abs() < 1e-24 && (pulled.loss - free.loss).abs() < 1e-12);
     assert_same_grads(&g_pulled, &ac.grads);
+}
+
+/// `make`'s batch with the old log-probs of the actions other than `frozen` (the rollout's,
+/// with `ppo.frozen_actions`), jittered as `make` jitters them.
+fn make_frozen(seed: u64, frozen: &[usize]) -> (ActorCritic<f64>, BatchT<f64>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let (ac, b) = make(&mut rng);
+    let mut b64 = cast::<f64>(&b);
+    let mut ws = ac.workspace(b.rows);
+    let mu = ac.actor_forward(&b.obs, b.rows, &mut ws).to_vec();
+    for r in 0..b.rows {
+        let (act, m) = (&b.act[r * 3..r * 3 + 3], &mu[r * 3..r * 3 + 3]);
+        let jitter = b.logp[r] - gaussian_log_prob(act, m, ac.log_std());
+        b64.logp[r] = gaussian_log_prob_except(act, m, ac.log_std(), frozen) + jitter;
+    }
+    (ac, b64)
+}
+
+#[test]
+fn gaussian_log_prob_except_leaves_out_the_listed_dimensions_by_hand() {
+    // Dims 0 and 2 of N(μ, σ²): z = (1.5 − 0.5)/e^0 = 1 and (−1 − 0)/e^{ln 2} = −0.5.
+    let (a, mu, ls) = ([1.5, 9.0, -1.0], [0.5, -3.0, 0.0], [0.0, 0.7, 2f64.ln()]);
+    let h = 0.5 * (2.0 * std::f64::consts::PI).ln();
+    let want = (-0.5 - h) + (-0.5 * 0.25 - 2f64.ln() - h);
+    assert!((gaussian_log_prob_except(&a, &mu, &ls, &[1]) - want).abs() < 1e-12);
+    let all = gaussian_log_prob(&a, &mu, &ls);
+    assert!((gaussian_log_prob_except(&a, &mu, &ls, &[]) - all).abs() == 0.0);
+    let entropy = 2.0 * (0.5 + h) + 2f64.ln();
+    assert!((gaussian_entropy_except(&ls, &[1]) - entropy).abs() < 1e-12);
+}
+
+#[test]
+fn frozen_actions_leave_the_loss_and_its_gradient_to_the_others() {
+    let frozen = PpoConfig {
+        entropy_coef: 0.01,
+        frozen_actions: vec![1],
+        ..PpoConfig::default()
+    };
+    let (mut ac, b64) = make_frozen(21, &[1]);
+    let rows = b64.rows;
+    let mut ws = PpoWorkspace::new(&ac, rows);
+    let stats = ppo_loss_and_grad(&mut ac, &mb(&b64), &frozen, &mut ws);
+    assert!(
+        stats.clip_fraction > 0.0 && stats.clip_fraction < 1.0,
+        "{stats:?}"
+    );
+    let g = ac.grads.clone();
+    // The frozen action's σ gets no gradient, not even the entropy bonus's.
+    assert_eq!(g[ac.log_std_offset() + 1], 0.0);
+    // Finite differences: the loss does not depend on the frozen action's mean, so its head
+    // must get (almost exactly) no gradient either.
+    let worst = worst_fd_error(&mut ac, &g, |ac| {
+        ppo_loss_and_grad(ac, &mb(&b64), &frozen, &mut ws).loss
+    });
+    assert!(worst <= 1e-4, "worst relative error {worst:e}");
+    // KL and entropy by hand over actions 0 and 2.
+    let mut aws = ac.workspace(rows);
+    let mu = ac.actor_forward(&b64.obs, rows, &mut aws).to_vec();
+    let ls = ac.log_std().to_vec();
+    let mut kl = 0.0;
+    for r in 0..rows {
+        for d in [0, 2] {
+            let (so, s) = (b64.ls[d].exp(), ls[d].exp());
+            let om = b64.mu[r * 3 + d] - mu[r * 3 + d];
+            kl += ls[d] - b64.ls[d] + (so * so + om * om) / (2.0 * s * s) - 0.5;
+        }
+    }
+    assert!((stats.kl - kl / rows as f64).abs() < 1e-12, "{stats:?}");
+    let h = 0.5 * (2.0 * std::f64::consts::PI).ln();
+    assert!((stats.entropy - (1.0 + 2.0 * h + ls[0] + ls[2])).abs() < 1e-12);
+    // The frozen action's samples do not matter; without the option they do.
+    let mut moved = b64.act.clone();
+    for r in 0..rows {
+        moved[r * 3 + 1] += 5.0 + r as f64;
+    }
+    let other = BatchT {
+        act: moved,
+        ..b64.clone()
+    };
+    let same = ppo_loss_and_grad(&mut ac, &mb(&other), &frozen, &mut ws);
+    assert_eq!(same.loss, stats.loss);
+    assert_same_grads(&ac.grads, &g);
+    let live = PpoConfig {
+        frozen_actions: Vec::new(),
+        ..frozen.clone()
+    };
+    let a = ppo_loss_and_grad(&mut ac, &mb(&b64), &live, &mut ws).loss;
+    let b = ppo_loss_and_grad(&mut ac, &mb(&other), &live, &mut ws).loss;
+    assert!((a - b).abs() > 1e-3, "{a} {b}");
+}
+
+#[test]
+fn frozen_actions_under_the_averaged_actor_and_its_pull_match_finite_differences() {
+    let (mut ac, b64) = make_frozen(22, &[2]);
+    let rows = b64.rows;
+    let mirrored_obs: Vec<f64> = b64.obs.iter().rev().copied().collect();
+    let cycle = three_cycle();
+    let cfg = PpoConfig {
+        symmetry_coef: 0.3,
+        frozen_actions: vec![2],
+        ..averaged_config()
+    };
+    let batch = MiniBatch {
+        mirrored: Some((&mirrored_obs, &cycle)),
+        ..mb(&b64)
+    };
+    let mut ws = PpoWorkspace::new(&ac, rows);
+    let stats = ppo_loss_and_grad(&mut ac, &batch, &cfg, &mut ws);
+    // The pull by hand over actions 0 and 1 only.
+    let by_hand = 0.3 * pull_by_hand(&mut ac, &b64.obs, &mirrored_obs, &cycle, &[0, 1]);
+    assert!((stats.symmetry - by_hand).abs() < 1e-12);
+    let g = ac.grads.clone();
+    assert_eq!(g[ac.log_std_offset() + 2], 0.0);
+    let worst = worst_fd_error(&mut ac, &g, |ac| {
+        ppo_loss_and_grad(ac, &batch, &cfg, &mut ws).loss
+    });
+    assert!(worst <= 1e-4, "worst relative error {worst:e}");
 }

@@ -281,10 +281,19 @@ impl<T: Real> ActorCritic<T> {
 
 /// Log-density of `a` under the diagonal Gaussian N(μ, diag(e^{2·log_std})), summed over dims.
 pub fn gaussian_log_prob<T: Real>(a: &[T], mu: &[T], log_std: &[T]) -> T {
+    gaussian_log_prob_except(a, mu, log_std, &[])
+}
+
+/// [`gaussian_log_prob`] without the dimensions listed in `skip`: the log-density of the
+/// other dimensions' marginal (the Gaussian is diagonal, so they are independent).
+pub fn gaussian_log_prob_except<T: Real>(a: &[T], mu: &[T], log_std: &[T], skip: &[usize]) -> T {
     let h = T::from_f64(HALF_LN_2PI);
     let half = T::from_f64(0.5);
     let mut s = T::ZERO;
-    for ((&ai, &mi), &ls) in a.iter().zip(mu).zip(log_std) {
+    for (d, ((&ai, &mi), &ls)) in a.iter().zip(mu).zip(log_std).enumerate() {
+        if skip.contains(&d) {
+            continue;
+        }
         let z = (ai - mi) / ls.exp();
         s += -half * z * z - ls - h;
     }
@@ -293,6 +302,15 @@ pub fn gaussian_log_prob<T: Real>(a: &[T], mu: &[T], log_std: &[T]) -> T {
 
 /// Entropy of that Gaussian, Σ_d (½ + ½·ln 2π + log_std_d); independent of the state.
 pub fn gaussian_entropy<T: Real>(log_std: &[T]) -> T {
+    gaussian_entropy_except(log_std, &[])
+}
+
+/// [`gaussian_entropy`] without the dimensions listed in `skip`.
+pub fn gaussian_entropy_except<T: Real>(log_std: &[T], skip: &[usize]) -> T {
     let c = T::from_f64(0.5 + HALF_LN_2PI);
-    log_std.iter().fold(T::ZERO, |s, &l| s + c + l)
+    let kept = log_std
+        .iter()
+        .enumerate()
+        .filter(|(d, _)| !skip.contains(d));
+    kept.fold(T::ZERO, |s, (_, &l)| s + c + l)
 }

@@ -30,7 +30,8 @@ pub mod normalizer;
 pub mod real;
 
 pub use actor_critic::{
-    gaussian_entropy, gaussian_log_prob, ActorCritic, ActorCriticConfig, ActorCriticWorkspace,
+    gaussian_entropy, gaussian_entropy_except, gaussian_log_prob, gaussian_log_prob_except,
+    ActorCritic, ActorCriticConfig, ActorCriticWorkspace,
 };
 pub use adam::{clip_grad_norm, Adam, AdamConfig};
 pub use inference::InferencePolicy;
