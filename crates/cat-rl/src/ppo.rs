@@ -85,9 +85,10 @@ pub struct PpoConfig {
     /// the plain actor's symmetry loss does not). The rollout still samples them. Empty, the default,
     /// learns every action. Why: with `arm_residual_scale` 0 the lunar arm's six actions move
     /// nothing (`eval --stochastic arm` gives the mean's episodes to the last digit), yet
-    /// their noise, at σ 1, entered every ratio: it clipped samples and weighted them at
-    /// random, fed the shared layers noise, and took a share of the KL that sets the step
-    /// (models/TRAINING_LOG.md, section 34).
+    /// their noise, at σ 1, entered every ratio, where it could clip samples, weight them at
+    /// random and take a share of the KL that sets the step. Measured there, leaving them
+    /// out changed the clip fraction and the KL little, and the policy no more than the
+    /// unchanged run moved (models/TRAINING_LOG.md, section 34).
     pub frozen_actions: Vec<usize>,
 }
 

@@ -48,8 +48,10 @@ pub struct TrainConfig {
     /// `max_std`. The bound moves geometrically (by the same factor each iteration) from
     /// `max_std` at the ramp's first iteration to these at its last, and stays there. Why: a
     /// policy is evaluated by its mean, and PPO optimises the noisy policy; with the legs' σ at
-    /// 0.26–0.40 the noisy policy ended three times as many episodes as its mean, and capping a
-    /// σ at once set training back (models/TRAINING_LOG.md, sections 33–34).
+    /// 0.26–0.40 the noisy policy ended three times as many episodes as its mean, and a bound
+    /// lowered at once jolts the update. Measured: the legs' σ brought from there to 0.2 over
+    /// 100 iterations took the noisy policy to within 2 cm of its mean, and the mean did not
+    /// move beyond what the unchanged run did (models/TRAINING_LOG.md, sections 33–34).
     pub max_std_final: Vec<f64>,
     /// The iterations `[first, last]` over which the bound goes from `max_std` to
     /// `max_std_final` (absolute, so a resumed run keeps its schedule).
