@@ -14,6 +14,16 @@ fn committed_policy() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("models/lunar-cpu/policy.safetensors")
 }
 
+/// Field `k` of every episode record of a report's JSON.
+fn episode_field(report: &serde_json::Value, k: &str) -> Vec<f64> {
+    report["episodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e[k].as_f64().unwrap())
+        .collect()
+}
+
 #[test]
 fn action_noise_has_the_given_sigma_per_action() {
     let sigma = [0.0f32, 2.0, 0.5];
@@ -53,14 +63,7 @@ fn stochastic_eval_pairs_with_the_deterministic_one_and_repeats() {
     let mean = run_eval(&opts, &mut |_, _| {}).expect("deterministic eval");
     let a = run_eval(&noisy, &mut |_, _| {}).expect("stochastic eval");
     let b = run_eval(&noisy, &mut |_, _| {}).expect("stochastic eval again");
-    let field = |r: &lunar_cat::eval::EvalReport, k: &str| -> Vec<f64> {
-        r.to_json()["episodes"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|e| e[k].as_f64().unwrap())
-            .collect()
-    };
+    let field = |r: &lunar_cat::eval::EvalReport, k: &str| episode_field(&r.to_json(), k);
     // The same targets: the action noise has its own stream.
     assert_eq!(
         field(&mean, "target_distance_m"),
@@ -135,14 +138,7 @@ fn one_parts_noise_pairs_and_differs_from_the_others() {
         };
         run_eval(&opts, &mut |_, _| {}).expect("eval").to_json()
     };
-    let field = |r: &serde_json::Value, k: &str| -> Vec<f64> {
-        r["episodes"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|e| e[k].as_f64().unwrap())
-            .collect()
-    };
+    let field = episode_field;
     let reports: Vec<_> = [
         ActionNoise::Off,
         ActionNoise::All,
