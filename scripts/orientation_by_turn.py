@@ -3,6 +3,13 @@ sections 14 and 17): the mean |turn|, its correlation with the orientation error
 both errors by |turn| and by the target's bearing from the spawn heading, with each band's
 share of the mean position error (its episodes' errors summed over all the episodes), and
 the targets behind (|bearing| ≥ 135°) over 0.6 m away by |turn| (TRAINING_LOG section 26).
+Then where the mean's error is (TRAINING_LOG section 35): the episodes ended early, those
+that ran to the end with the target behind (|bearing| > 90°) or ahead, those 20 cm or more
+off and those under 2.5 cm, each with its own mean errors and its share of both means (its
+episodes' errors summed over all the episodes); the orientation's median among those under
+2.5 cm and the share of them over stage 1's 8.1°; and the targets straight behind
+(|bearing| ≥ 135°) that ran to the end, by |turn|; and how many episodes ended in each
+second.
 
     python3 scripts/orientation_by_turn.py REPORT_DIR [REPORT_DIR ...]
 """
@@ -45,8 +52,66 @@ def table(report_dir: str) -> None:
                 )
 
 
+def median(xs):
+    xs = sorted(xs)
+    n = len(xs)
+    return xs[n // 2] if n % 2 else (xs[n // 2 - 1] + xs[n // 2]) / 2
+
+
+def error_shares(episodes: list[dict], policy_dt: float) -> None:
+    n = len(episodes)
+
+    def line(label, s):
+        pos = sum(e["position_error_m"] for e in s)
+        rot = sum(e["orientation_error_deg"] for e in s)
+        print(
+            f"  {label}: {len(s)} episodes ({100 * len(s) / n:.1f} %), "
+            f"own mean {100 * pos / len(s):.1f} cm {rot / len(s):.1f}°, "
+            f"share of the mean {100 * pos / n:.2f} cm {rot / n:.2f}°"
+        )
+
+    # Seconds at which they ended; each second's count holds those ending from its start
+    # (the 1e-6 keeps a float32 step's rounding from moving 50 × 0.02 s below 1 s).
+    ended = [e["length"] * policy_dt + 1e-6 for e in episodes if e["terminated"]]
+    if ended:
+        seconds = [sum(int(t) == k for t in ended) for k in range(int(max(ended)) + 1)]
+        print(
+            "  ended early, in each second of the episode: "
+            + ", ".join(f"{k}-{k + 1} s {c}" for k, c in enumerate(seconds))
+        )
+    ran = [e for e in episodes if not e["terminated"]]
+    close = [e for e in episodes if e["position_error_m"] < 0.025]
+    for label, s in [
+        ("ended early", [e for e in episodes if e["terminated"]]),
+        ("ran to the end, |bearing| > 90°", [e for e in ran if abs(e["target_bearing_deg"]) > 90]),
+        ("ran to the end, |bearing| <= 90°", [e for e in ran if abs(e["target_bearing_deg"]) <= 90]),
+        ("position error >= 20 cm", [e for e in episodes if e["position_error_m"] >= 0.2]),
+        ("position error < 2.5 cm", close),
+    ]:
+        if s:
+            line(label, s)
+    if close:
+        rot = [e["orientation_error_deg"] for e in close]
+        print(
+            f"  under 2.5 cm: orientation median {median(rot):.1f}°, "
+            f"{100 * sum(r > 8.1 for r in rot) / len(rot):.0f} % over 8.1°"
+        )
+    behind = [e for e in ran if abs(e["target_bearing_deg"]) >= 135]
+    for lo, hi in [(0, 30), (30, 60), (60, 90), (90, 120), (120, 181)]:
+        s = [e for e in behind if lo <= abs(e["heading_change_deg"]) < hi]
+        if s:
+            print(
+                f"  behind, ran to the end, |turn| {lo}-{hi}°: {len(s)} episodes, "
+                f"position {100 * mean([e['position_error_m'] for e in s]):.1f} cm, "
+                f"orientation {mean([e['orientation_error_deg'] for e in s]):.1f}°"
+            )
+
+
 if __name__ == "__main__":
     if len(sys.argv) < 2:
         sys.exit(__doc__)
     for d in sys.argv[1:]:
         table(d)
+        with open(f"{d}/report.json") as f:
+            report = json.load(f)
+        error_shares(report["episodes"], report["policy_dt_s"])

@@ -12,12 +12,14 @@ NAMES = ["joint_position", "fall"]
 
 
 def write_report(folder: Path, episodes: list[dict], seed: int = 0, power: float = 10.0) -> Path:
+    """A report.json with the fields the scripts read; policy steps of 0.02 s."""
     folder.mkdir(parents=True)
     summary = {
         "mean_joint_power_w": power,
         "violation_time": [{"name": n, "hard": n == "fall"} for n in NAMES],
     }
-    (folder / "report.json").write_text(json.dumps({"seed": seed, "summary": summary, "episodes": episodes}))
+    report = {"seed": seed, "policy_dt_s": 0.02, "summary": summary, "episodes": episodes}
+    (folder / "report.json").write_text(json.dumps(report))
     return folder
 
 
@@ -298,6 +300,20 @@ def test_average_policies_state_from_makes_a_policy_resumable(tmp_path):
     assert r.returncode != 0 and "whole number" in r.stderr
 
 
+def orientation_by_turn(tmp_path, rows) -> subprocess.CompletedProcess:
+    """orientation_by_turn.py on a report of `(bearing °, turn °, episode)` rows."""
+    episodes = []
+    for bearing, turn, e in rows:
+        e.update(target_bearing_deg=bearing, heading_change_deg=turn)
+        episodes.append(e)
+    report = write_report(tmp_path / "r", episodes)
+    r = subprocess.run(
+        [sys.executable, str(SCRIPTS / "orientation_by_turn.py"), str(report)], capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stderr
+    return r
+
+
 def test_orientation_by_turn_bands_and_shares_by_hand(tmp_path):
     # (bearing °, turn °, distance m, position error m, orientation error °)
     rows = [
@@ -306,16 +322,10 @@ def test_orientation_by_turn_bands_and_shares_by_hand(tmp_path):
         (170, -20, 0.9, 0.24, 90),
         (-150, 160, 1.0, 0.12, 70),
     ]
-    episodes = []
-    for bearing, turn, distance, error, rot in rows:
-        e = episode(distance, error, rot=rot)
-        e.update(target_bearing_deg=bearing, heading_change_deg=turn)
-        episodes.append(e)
-    report = write_report(tmp_path / "r", episodes)
-    r = subprocess.run(
-        [sys.executable, str(SCRIPTS / "orientation_by_turn.py"), str(report)], capture_output=True, text=True
+    r = orientation_by_turn(
+        tmp_path,
+        [(bearing, turn, episode(distance, error, rot=rot)) for bearing, turn, distance, error, rot in rows],
     )
-    assert r.returncode == 0, r.stderr
     # The errors sum to 0.48 m over 4 episodes (12 cm). Behind (|bearing| ≥ 135°): the third and
     # fourth, |turn| (20 + 160) / 2 = 90°, (90 + 70) / 2 = 80°, (24 + 12) / 2 = 18 cm; their
     # share of the mean is 0.36 m / 4 = 9 cm, 75 % of 12. Ahead: 4 cm, 1 cm of the mean, 8 %.
@@ -338,6 +348,50 @@ def test_orientation_by_turn_bands_and_shares_by_hand(tmp_path):
     )
     assert "behind over 0.6 m, |turn| 135-181°: 1 episodes, |turn| 160.0°, orientation 70.0°" in r.stdout
     assert "behind over 0.6 m, |turn| 45-135°" not in r.stdout
+
+
+def test_orientation_by_turn_error_shares_by_hand(tmp_path):
+    # (bearing °, turn °, position error m, orientation error °, ended early)
+    rows = [
+        (10, 5, 0.02, 4, False),
+        (100, 60, 0.08, 30, False),
+        (170, 20, 0.24, 90, False),
+        (-150, 100, 0.30, 60, True),
+        (0, 0, 0.01, 12, False),
+    ]
+    r = orientation_by_turn(
+        tmp_path,
+        [
+            (bearing, turn, episode(0.5, error, rot=rot, terminated=ended))
+            for bearing, turn, error, rot, ended in rows
+        ],
+    )
+    # Shares of the mean are sums over all 5 episodes: the ended one's 30 cm is 6 cm of it.
+    assert (
+        "ended early: 1 episodes (20.0 %), own mean 30.0 cm 60.0°, share of the mean 6.00 cm 12.00°"
+        in r.stdout
+    )
+    # Ran to the end behind (|bearing| > 90°): the second and third, 0.32 m / 5 = 6.4 cm.
+    assert (
+        "ran to the end, |bearing| > 90°: 2 episodes (40.0 %), own mean 16.0 cm 60.0°, "
+        "share of the mean 6.40 cm 24.00°" in r.stdout
+    )
+    assert (
+        "ran to the end, |bearing| <= 90°: 2 episodes (40.0 %), own mean 1.5 cm 8.0°, "
+        "share of the mean 0.60 cm 3.20°" in r.stdout
+    )
+    # The ended episode counts among those 20 cm or more off.
+    assert (
+        "position error >= 20 cm: 2 episodes (40.0 %), own mean 27.0 cm 75.0°, "
+        "share of the mean 10.80 cm 30.00°" in r.stdout
+    )
+    # Under 2.5 cm: 4° and 12°, median 8°, one of the two over 8.1°.
+    assert "under 2.5 cm: orientation median 8.0°, 50 % over 8.1°" in r.stdout
+    # The one ended episode ran 100 steps of 0.02 s: it ended 2.0 s in, counted in 2-3 s.
+    assert "ended early, in each second of the episode: 0-1 s 0, 1-2 s 0, 2-3 s 1" in r.stdout
+    # Straight behind and ran to the end: only the third (the fourth ended).
+    assert "behind, ran to the end, |turn| 0-30°: 1 episodes, position 24.0 cm, orientation 90.0°" in r.stdout
+    assert "behind, ran to the end, |turn| 90-120°" not in r.stdout
 
 
 def test_window_means_by_hand(tmp_path):

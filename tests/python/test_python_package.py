@@ -15,6 +15,7 @@ import subprocess
 import sys
 import threading
 import time
+import tomllib
 from pathlib import Path
 
 import lunar_cat
@@ -467,8 +468,29 @@ def test_set_task_config_sets_top_level_keys_that_the_loader_then_uses(smoke_run
     subprocess.run([*run[:3], str(bad), "arm_goal_speed_share = 0.9"], check=True)
     with pytest.raises(ValueError, match="arm_goal_speed_share"):
         lunar_cat.evaluate(bad, num_envs=2)
-    # A table or a broken line is refused, and nothing is written.
-    for assignment in ["reward = { pose_weight = 1.0 }", "episode_length = "]:
+    # A key of a table, by its dotted name: replaced in that table and nowhere else.
+    tabled = tmp_path / "tabled.safetensors"
+    r = subprocess.run(
+        [*run[:3], str(tabled), "reward.stance_rotation_tolerance = 0.07", "noise.gravity = 0.0"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    task_before = tomllib.loads(meta_before["task_config"])
+    task_after = tomllib.loads(read_safetensors(tabled)[1]["task_config"])
+    assert task_after["reward"]["stance_rotation_tolerance"] == 0.07
+    assert task_after["noise"]["gravity"] == 0.0
+    task_before["reward"]["stance_rotation_tolerance"] = 0.07
+    task_before["noise"]["gravity"] = 0.0
+    assert task_after == task_before
+    # A table, a table the task does not have, or a broken line is refused, and nothing
+    # is written.
+    for assignment in [
+        "reward = { pose_weight = 1.0 }",
+        "reward.sigma_schedule = { enabled = false }",
+        "no_such_table.pose_weight = 1.0",
+        "episode_length = ",
+    ]:
         out = tmp_path / "x.safetensors"
         r = subprocess.run([*run[:3], str(out), assignment], capture_output=True, text=True)
         assert r.returncode != 0 and not out.exists(), assignment
