@@ -16,6 +16,7 @@ second.
 
 import json
 import math
+import statistics
 import sys
 
 
@@ -23,9 +24,7 @@ def mean(xs):
     return sum(xs) / len(xs)
 
 
-def table(report_dir: str) -> None:
-    with open(f"{report_dir}/report.json") as f:
-        episodes = json.load(f)["episodes"]
+def table(report_dir: str, episodes: list[dict]) -> None:
     turn = [abs(e["heading_change_deg"]) for e in episodes]
     rot = [e["orientation_error_deg"] for e in episodes]
     mt, mr = mean(turn), mean(rot)
@@ -52,12 +51,6 @@ def table(report_dir: str) -> None:
                 )
 
 
-def median(xs):
-    xs = sorted(xs)
-    n = len(xs)
-    return xs[n // 2] if n % 2 else (xs[n // 2 - 1] + xs[n // 2]) / 2
-
-
 def error_shares(episodes: list[dict], policy_dt: float) -> None:
     n = len(episodes)
 
@@ -72,9 +65,10 @@ def error_shares(episodes: list[dict], policy_dt: float) -> None:
 
     # Seconds at which they ended; each second's count holds those ending from its start
     # (the 1e-6 keeps a float32 step's rounding from moving 50 × 0.02 s below 1 s).
-    ended = [e["length"] * policy_dt + 1e-6 for e in episodes if e["terminated"]]
+    ended = [e for e in episodes if e["terminated"]]
     if ended:
-        seconds = [sum(int(t) == k for t in ended) for k in range(int(max(ended)) + 1)]
+        at = [e["length"] * policy_dt + 1e-6 for e in ended]
+        seconds = [sum(int(t) == k for t in at) for k in range(int(max(at)) + 1)]
         print(
             "  ended early, in each second of the episode: "
             + ", ".join(f"{k}-{k + 1} s {c}" for k, c in enumerate(seconds))
@@ -82,7 +76,7 @@ def error_shares(episodes: list[dict], policy_dt: float) -> None:
     ran = [e for e in episodes if not e["terminated"]]
     close = [e for e in episodes if e["position_error_m"] < 0.025]
     for label, s in [
-        ("ended early", [e for e in episodes if e["terminated"]]),
+        ("ended early", ended),
         ("ran to the end, |bearing| > 90°", [e for e in ran if abs(e["target_bearing_deg"]) > 90]),
         ("ran to the end, |bearing| <= 90°", [e for e in ran if abs(e["target_bearing_deg"]) <= 90]),
         ("position error >= 20 cm", [e for e in episodes if e["position_error_m"] >= 0.2]),
@@ -93,7 +87,7 @@ def error_shares(episodes: list[dict], policy_dt: float) -> None:
     if close:
         rot = [e["orientation_error_deg"] for e in close]
         print(
-            f"  under 2.5 cm: orientation median {median(rot):.1f}°, "
+            f"  under 2.5 cm: orientation median {statistics.median(rot):.1f}°, "
             f"{100 * sum(r > 8.1 for r in rot) / len(rot):.0f} % over 8.1°"
         )
     behind = [e for e in ran if abs(e["target_bearing_deg"]) >= 135]
@@ -111,7 +105,7 @@ if __name__ == "__main__":
     if len(sys.argv) < 2:
         sys.exit(__doc__)
     for d in sys.argv[1:]:
-        table(d)
         with open(f"{d}/report.json") as f:
             report = json.load(f)
+        table(d, report["episodes"])
         error_shares(report["episodes"], report["policy_dt_s"])
