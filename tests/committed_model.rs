@@ -4,8 +4,10 @@
 //! with its mirror image (`models/experiments/arm-servo-pf-fine-mirror/`, TRAINING_LOG
 //! §30), the averaged actor trained on for 400 iterations (`arm-servo-pf-mirror-trained/`,
 //! §31), for 800 more, which falls more often than the closest (`arm-servo-pf-mirror-10000/`,
-//! a resumable checkpoint, §32), and for 50 more with rollouts four times as long, the most
-//! precise (`arm-servo-pf-mirror-long-10050/`, §33). The full evaluations stay out of CI.
+//! a resumable checkpoint, §32), for 50 more with rollouts four times as long
+//! (`arm-servo-pf-mirror-long-10050/`, §33), and for 200 more with an additive orientation
+//! term, the most precise (`arm-servo-pf-mirror-orient-10250/`, §35). The full evaluations
+//! stay out of CI.
 
 use std::path::{Path, PathBuf};
 
@@ -51,8 +53,14 @@ fn mirror_10000_model_reproduces_its_report() {
 }
 
 #[test]
-fn most_precise_model_reproduces_its_report() {
+fn long_rollout_model_reproduces_its_report() {
     let dir = "models/experiments/arm-servo-pf-mirror-long-10050";
+    mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
+}
+
+#[test]
+fn most_precise_model_reproduces_its_report() {
+    let dir = "models/experiments/arm-servo-pf-mirror-orient-10250";
     mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
 }
 
