@@ -62,6 +62,19 @@ pub enum ActionNoise {
 }
 
 impl ActionNoise {
+    /// Every choice, in the order the command line lists them.
+    pub const CHOICES: [ActionNoise; 4] = [
+        ActionNoise::Off,
+        ActionNoise::All,
+        ActionNoise::Legs,
+        ActionNoise::Arm,
+    ];
+
+    /// Whether any action is sampled (every choice but `Off`, the paper's protocol).
+    pub fn samples(self) -> bool {
+        self != ActionNoise::Off
+    }
+
     /// Its name on the command line and in `report.json`.
     pub fn name(self) -> &'static str {
         match self {
@@ -100,15 +113,11 @@ impl ActionNoise {
 impl std::str::FromStr for ActionNoise {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s.to_ascii_lowercase().as_str() {
-            "off" => Ok(ActionNoise::Off),
-            "all" => Ok(ActionNoise::All),
-            "legs" => Ok(ActionNoise::Legs),
-            "arm" => Ok(ActionNoise::Arm),
-            other => Err(format!(
-                "action noise `{other}`: expected off, all, legs or arm"
-            )),
-        }
+        let wanted = s.to_ascii_lowercase();
+        ActionNoise::CHOICES
+            .into_iter()
+            .find(|n| n.name() == wanted)
+            .ok_or_else(|| format!("action noise `{wanted}`: expected off, all, legs or arm"))
     }
 }
 
@@ -354,7 +363,7 @@ pub fn run_eval(
     // Its own stream, so that the envs' draws (targets, spawns, noise) stay those of the
     // deterministic evaluation with the same seed and the reports pair episode by episode.
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed ^ STOCHASTIC_ACTION_STREAM);
-    let stochastic = opts.action_noise != ActionNoise::Off;
+    let stochastic = opts.action_noise.samples();
     let mut act = |obs: &[f32]| {
         let mut actions = policy.act(obs).to_vec();
         if stochastic {
@@ -407,7 +416,7 @@ pub fn run_eval_actor(
     if opts.num_envs == 0 {
         return Err("num_envs must be at least 1".into());
     }
-    if opts.action_noise != ActionNoise::Off {
+    if opts.action_noise.samples() {
         // The noise is run_eval's, drawn with the policy's σ; another actor brings its own.
         return Err("stochastic actions need a policy file (run_eval), not an actor".into());
     }
@@ -488,7 +497,7 @@ impl EvalReport {
         serde_json::json!({
             "checkpoint": self.options.checkpoint.display().to_string(),
             "mirror_averaged": self.mirror_averaged,
-            "stochastic_actions": self.options.action_noise != ActionNoise::Off,
+            "stochastic_actions": self.options.action_noise.samples(),
             "action_noise": self.options.action_noise.name(),
             "num_envs": self.options.num_envs,
             "seed": self.options.seed,
