@@ -5,8 +5,9 @@
 //! §30), the averaged actor trained on for 400 iterations (`arm-servo-pf-mirror-trained/`,
 //! §31), for 800 more, which falls more often than the closest (`arm-servo-pf-mirror-10000/`,
 //! a resumable checkpoint, §32), for 50 more with rollouts four times as long
-//! (`arm-servo-pf-mirror-long-10050/`, §33), and for 200 more with an additive orientation
-//! term, the most precise (`arm-servo-pf-mirror-orient-10250/`, §35). The full evaluations
+//! (`arm-servo-pf-mirror-long-10050/`, §33), for 200 more with an additive orientation
+//! term (`arm-servo-pf-mirror-orient-10250/`, §35), and for 550 more with that term weighted
+//! 2, the most precise (`arm-servo-pf-mirror-orient2-10800/`, §36). The full evaluations
 //! stay out of CI.
 
 use std::path::{Path, PathBuf};
@@ -59,8 +60,14 @@ fn long_rollout_model_reproduces_its_report() {
 }
 
 #[test]
-fn most_precise_model_reproduces_its_report() {
+fn orientation_term_model_reproduces_its_report() {
     let dir = "models/experiments/arm-servo-pf-mirror-orient-10250";
+    mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
+}
+
+#[test]
+fn most_precise_model_reproduces_its_report() {
+    let dir = "models/experiments/arm-servo-pf-mirror-orient2-10800";
     mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
 }
 
