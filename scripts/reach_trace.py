@@ -1,7 +1,11 @@
 """How a policy reaches over an episode (TRAINING_LOG section 18): the mean EE position and
 orientation errors of the episodes still running at 0, 1, 2, 4, 6, 8 s and the end, the
 target's horizontal distance from the base, and how far the arm's joints are from their
-default pose at the end.
+default pose at the end. Last, the episodes that left their target (TRAINING_LOG section 37):
+those that ran to the end, came within 4 cm of it after 6 s and ended over 6 cm off, their
+share of the mean, and those among them whose forearm roll, wrist angle and wrist rotate
+each turned over 1 rad from where the EE was closest, the arm turned over on the way to
+another pose of the same EE.
 
     python3 scripts/reach_trace.py POLICY [--envs 64] [--seed 5]
 
@@ -18,6 +22,9 @@ import lunar_cat
 import numpy as np
 
 ARM = ["waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotate"]
+# An episode left its target when it came within NEAR_M of it after NEAR_AFTER_S and ended
+# over LEFT_M off; it turned over when each wrist joint turned over TURN_RAD since then.
+NEAR_AFTER_S, NEAR_M, LEFT_M, TURN_RAD = 6.0, 0.04, 0.06, 1.0
 
 
 def observed_task(task_config: str) -> str:
@@ -48,6 +55,9 @@ def main() -> None:
     steps = env.episode_steps - 1
     marks = sorted({0, *(round(s / env.dt) - 1 for s in (1, 2, 4, 6, 8)), steps - 1})
     running = np.ones(args.envs, bool)
+    # Each episode's closest EE position error after NEAR_AFTER_S, m, and the arm's joints there.
+    closest = np.full(args.envs, np.inf)
+    arm_at_closest = np.zeros((args.envs, len(ARM)))
     print(f"{args.policy}: {args.envs} episodes, seed {args.seed}")
     print("time s | running | EE position error m | orientation error ° | target from base m")
     for t in range(steps):
@@ -55,6 +65,11 @@ def main() -> None:
             policy.act(np.ascontiguousarray(obs[:, : policy.obs_dim]))
         )
         running &= ~(terminated | truncated)
+        if (t + 1) * env.dt >= NEAR_AFTER_S:
+            e_now = np.linalg.norm(obs[:, pos], axis=1)
+            nearer = running & (e_now < closest)
+            closest[nearer] = e_now[nearer]
+            arm_at_closest[nearer] = obs[nearer, arm]
         if t in marks and not running.any():
             print(f"{(t + 1) * env.dt:6.2f} |       0 | every episode has ended")
         elif t in marks:
@@ -68,6 +83,22 @@ def main() -> None:
         "arm |q - q_default| at the end, rad: "
         + ", ".join(f"{n} {v:.3f}" for n, v in zip(ARM, offsets, strict=True))
     )
+    final_pos = np.linalg.norm(obs[:, pos], axis=1)
+    final_rot = np.degrees(np.linalg.norm(obs[:, rot], axis=1))
+    left = running & (closest < NEAR_M) & (final_pos > LEFT_M)
+    wrist_turn = np.abs(obs[:, arm] - arm_at_closest)[:, 3:]
+    turned = left & (wrist_turn > TURN_RAD).all(axis=1)
+    for name, chosen in (("left their target", left), ("turned the arm over", turned)):
+        share_pos, share_rot = final_pos[chosen].sum() / args.envs, final_rot[chosen].sum() / args.envs
+        print(
+            f"{name}: {chosen.sum()} of {running.sum()} that ran to the end, "
+            f"{100 * share_pos:.2f} cm and {share_rot:.2f}° of the mean"
+            + (
+                f", {100 * final_pos[chosen].mean():.1f} cm and {final_rot[chosen].mean():.0f}° off"
+                if chosen.any()
+                else ""
+            )
+        )
 
 
 if __name__ == "__main__":

@@ -6,9 +6,10 @@
 //! §31), for 800 more, which falls more often than the closest (`arm-servo-pf-mirror-10000/`,
 //! a resumable checkpoint, §32), for 50 more with rollouts four times as long
 //! (`arm-servo-pf-mirror-long-10050/`, §33), for 200 more with an additive orientation
-//! term (`arm-servo-pf-mirror-orient-10250/`, §35), and for 550 more with that term weighted
-//! 2, the most precise (`arm-servo-pf-mirror-orient2-10800/`, §36). The full evaluations
-//! stay out of CI.
+//! term (`arm-servo-pf-mirror-orient-10250/`, §35), for 550 more with that term weighted 2
+//! (`arm-servo-pf-mirror-orient2-10800/`, §36), and that checkpoint with its arm servo's
+//! far goals priced, the most precise (`arm-servo-pf-mirror-orient2-10800-engage/`, §37). The
+//! full evaluations stay out of CI.
 
 use std::path::{Path, PathBuf};
 
@@ -66,8 +67,14 @@ fn orientation_term_model_reproduces_its_report() {
 }
 
 #[test]
-fn most_precise_model_reproduces_its_report() {
+fn orientation_term_weighted_2_model_reproduces_its_report() {
     let dir = "models/experiments/arm-servo-pf-mirror-orient2-10800";
+    mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
+}
+
+#[test]
+fn most_precise_model_reproduces_its_report() {
+    let dir = "models/experiments/arm-servo-pf-mirror-orient2-10800-engage";
     mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
 }
 

@@ -132,6 +132,17 @@ def test_reach_trace_reads_the_ee_error_of_a_policy_without_it(tmp_path):
             e_pos, e_rot = float(row[2]), float(row[3])
             assert 0 < e_pos < 3 and 0 <= e_rot <= 180
     assert "arm |q - q_default| at the end, rad: waist" in r.stdout
+    # The episodes that left their target, and those of them that turned the arm over: counts
+    # out of those that ran to the end, the second a subset of the first.
+    counts = {}
+    for line in r.stdout.splitlines():
+        name, sep, rest = line.partition(": ")
+        if name in ("left their target", "turned the arm over"):
+            n, of = rest.split(" that ran")[0].split(" of ")
+            counts[name] = (int(n), int(of))
+    assert set(counts) == {"left their target", "turned the arm over"}, r.stdout
+    (left, ran), (turned, ran_too) = counts["left their target"], counts["turned the arm over"]
+    assert ran == ran_too <= 4 and turned <= left <= ran
 
 
 def write_safetensors(path: Path, tensors: dict, metadata: dict) -> Path:

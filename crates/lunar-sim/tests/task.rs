@@ -1923,3 +1923,79 @@ fn the_goal_servo_turns_the_joints_at_most_at_its_speed_share() {
             .contains("arm_goal_speed_share must be in (0, 0.5]"));
     }
 }
+
+#[test]
+fn a_goal_a_long_way_round_engages_the_servo_only_when_it_gains_its_way() {
+    use std::f32::consts::PI;
+    let mut cfg = servo_alone_task();
+    cfg.arm_servo_goal_steps = 5;
+    cfg.arm_goal_orientation_weight = 0.3;
+    let probe = pool(cfg.clone(), 1);
+    let [angle_lo, angle_hi] = lunar_sim::task::arm_target_bounds(probe.shared(), 16);
+    // Two poses of the arm that give one EE pose: the forearm rolled over (roll + pi, -angle,
+    // rotate - pi; the three axes meet and the offsets lie along them). The arm rests on
+    // the first, its wrist angle 0.02 rad above the bottom of its range. The target is the
+    // second with its wrist bent 0.3 rad further, where the first cannot follow: from its
+    // own branch the arm gets within 0.28 rad at best, and the rest pose is 5 cm and 0.3 rad
+    // off, a cost of 0.05 + 0.3 x 0.3 = 0.14 over the target's 0, where 0.05 engages the
+    // goal. Rolling over is a turn of pi rad, which 0.06 m/rad prices at 0.19 more.
+    let over = [0.0, -0.2, 0.3, 1.0 - PI, -angle_lo - 0.02, 0.5 + PI];
+    let rest = [
+        over[0],
+        over[1],
+        over[2],
+        over[3] + PI,
+        -over[4],
+        over[5] - PI,
+    ];
+    let mut target = over;
+    target[4] += 0.3;
+    assert!(target[4] < angle_hi, "{target:?} within {angle_hi}");
+    // Standing, the arm brought to rest, then the target set: how far the forearm rolls,
+    // the worst position error on the way (m), and the errors after 8 s (m, rad).
+    let run = |per_rad: f32| {
+        let mut cfg = cfg.clone();
+        cfg.arm_goal_engage_per_rad = per_rad;
+        let mut p = pool(cfg, 1);
+        let (at_rest, goal) = {
+            let world = p.envs()[0].world();
+            let (base, chain) = (world.base_pose(), world.arm_chain());
+            (chain.ee_pose(base, &rest), chain.ee_pose(base, &target))
+        };
+        p.envs_mut()[0].set_target(at_rest);
+        for _ in 0..250 {
+            p.step(&zero_actions(1)).expect("steps");
+        }
+        let (pos, rot) = final_errors(&p)[0];
+        assert!(pos < 0.01 && rot < 0.02, "at rest: {pos} m, {rot} rad");
+        let roll_at_rest = p.envs()[0].world().q()[15];
+        p.envs_mut()[0].set_target(goal);
+        let mut worst = 0.0f32;
+        for _ in 0..400 {
+            p.step(&zero_actions(1)).expect("steps");
+            worst = worst.max(final_errors(&p)[0].0);
+        }
+        let rolled = (p.envs()[0].world().q()[15] - roll_at_rest).abs();
+        (rolled, worst, final_errors(&p)[0])
+    };
+    // When written: unpriced, the servo rolled the forearm over in 5 s, the gripper 26 cm
+    // and 170 deg off on the way, and then gave the pose exactly; priced, the arm kept its
+    // branch, 0.28 rad off with the position kept.
+    let (rolled, worst, (pos, rot)) = run(0.0);
+    assert!(
+        rolled > 2.5 && worst > 0.2 && pos < 0.005 && rot < 0.02,
+        "unpriced: rolled {rolled} rad, {worst} m off on the way, {pos} m and {rot} rad left"
+    );
+    let (rolled, worst, (pos, rot)) = run(0.06);
+    assert!(
+        rolled < 0.1 && worst < 0.06 && pos < 0.01 && (0.2..0.35).contains(&rot),
+        "priced: rolled {rolled} rad, {worst} m off on the way, {pos} m and {rot} rad left"
+    );
+    for bad in [-0.1, 1.5, f32::NAN] {
+        cfg.arm_goal_engage_per_rad = bad;
+        assert!(cfg
+            .validate()
+            .unwrap_err()
+            .contains("arm_goal_engage_per_rad must be in 0..=1 m/rad"));
+    }
+}

@@ -329,6 +329,16 @@ pub struct TaskConfig {
     /// joint-speed constraint seven times as often as `arm-servo-pf-bs` with the EE servo
     /// (0.074 % of the time against 0.010 %, TRAINING_LOG §27).
     pub arm_goal_speed_share: f32,
+    /// Metres that each radian of the goal's largest joint turn from the arm's pose adds to
+    /// what the arm's own pose must cost over the goal's ([`ARM_GOAL_ENGAGE`]) for the servo
+    /// to turn the joints to it (`arm_servo_goal_steps`), m/rad. 0, the default, adds
+    /// nothing. Why: an arm at the target, 2–4 cm and 5–9° off while the base rocks, still
+    /// costs [`ARM_GOAL_ENGAGE`] more than a pose with the wrist turned over, and the servo
+    /// left it for that pose, turning 1.2–3 rad over one to three seconds through poses 20 cm
+    /// and 90° off; 8 of 256 episodes of `arm-servo-pf-mirror-orient2-10800` ended in or just
+    /// after such a turn, 9–24 cm and 25–114° off (TRAINING_LOG §37). A far goal is worth the
+    /// way only from far off.
+    pub arm_goal_engage_per_rad: f32,
     /// Target sampling.
     pub command: CommandConfig,
     /// Reward terms.
@@ -375,6 +385,7 @@ impl Default for TaskConfig {
             arm_servo_goal_steps: 0,
             arm_goal_orientation_weight: 0.05,
             arm_goal_speed_share: ARM_TWIST_SPEED_SHARE,
+            arm_goal_engage_per_rad: 0.0,
             command: CommandConfig::default(),
             reward: RewardConfig::default(),
             constraints: ConstraintConfig::default(),
@@ -473,6 +484,9 @@ impl TaskConfig {
             return Err(format!(
                 "arm_goal_speed_share must be in (0, {ARM_TWIST_SPEED_SHARE}]"
             ));
+        }
+        if !(0.0..=1.0).contains(&self.arm_goal_engage_per_rad) {
+            return Err("arm_goal_engage_per_rad must be in 0..=1 m/rad".into());
         }
         if !(0.0..=0.5).contains(&self.arm_target_margin) {
             return Err("arm_target_margin must be in 0..=0.5 rad".into());
@@ -892,8 +906,9 @@ impl Env {
         let via_stow = direct > 0.0 && path_dip(&joints, &stow) + path_dip(&stow, &goal) < direct;
         self.arm_waypoint = if via_stow { stow } else { goal };
         let apart = largest_turn(&self.arm_waypoint, &joints);
+        let engage = ARM_GOAL_ENGAGE + cfg.arm_goal_engage_per_rad * apart;
         self.arm_goal_active =
-            via_stow || (apart > ARM_GOAL_NEAR && cost(&joints) > goal_cost + ARM_GOAL_ENGAGE);
+            via_stow || (apart > ARM_GOAL_NEAR && cost(&joints) > goal_cost + engage);
         self.arm_goal_stale = false;
     }
 
