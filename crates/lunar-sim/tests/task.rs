@@ -1939,15 +1939,9 @@ fn a_goal_a_long_way_round_engages_the_servo_only_when_it_gains_its_way() {
     // own branch the arm gets within 0.28 rad at best, and the rest pose is 5 cm and 0.3 rad
     // off, a cost of 0.05 + 0.3 x 0.3 = 0.14 over the target's 0, where 0.05 engages the
     // goal. Rolling over is a turn of pi rad, which 0.06 m/rad prices at 0.19 more.
+    let turned_over = |q: [f32; 6]| [q[0], q[1], q[2], q[3] + PI, -q[4], q[5] - PI];
     let over = [0.0, -0.2, 0.3, 1.0 - PI, -angle_lo - 0.02, 0.5 + PI];
-    let rest = [
-        over[0],
-        over[1],
-        over[2],
-        over[3] + PI,
-        -over[4],
-        over[5] - PI,
-    ];
+    let rest = turned_over(over);
     let mut target = over;
     target[4] += 0.3;
     assert!(target[4] < angle_hi, "{target:?} within {angle_hi}");
