@@ -8,9 +8,9 @@
 //! (`arm-servo-pf-mirror-long-10050/`, §33), for 200 more with an additive orientation
 //! term (`arm-servo-pf-mirror-orient-10250/`, §35), for 550 more with that term weighted 2
 //! (`arm-servo-pf-mirror-orient2-10800/`, §36), and that checkpoint with its arm servo's
-//! far goals priced, the most precise (`arm-servo-pf-mirror-orient2-10800-engage/`, §37), and
-//! trained on with that price for 500 iterations, the closest in position
-//! (`arm-servo-pf-mirror-engage-11300/`, §37). The full evaluations stay out of CI.
+//! far goals priced (`arm-servo-pf-mirror-orient2-10800-engage/`, §37), and trained on with
+//! that price for 500 and 700 iterations (`arm-servo-pf-mirror-engage-11300/`, and the most
+//! precise, `arm-servo-pf-mirror-engage-11500/`, §37). The full evaluations stay out of CI.
 
 use std::path::{Path, PathBuf};
 
@@ -74,14 +74,20 @@ fn orientation_term_weighted_2_model_reproduces_its_report() {
 }
 
 #[test]
-fn most_precise_model_reproduces_its_report() {
+fn servo_price_model_reproduces_its_report() {
     let dir = "models/experiments/arm-servo-pf-mirror-orient2-10800-engage";
     mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
 }
 
 #[test]
-fn closest_in_position_model_reproduces_its_report() {
+fn trained_with_the_price_model_reproduces_its_report() {
     let dir = "models/experiments/arm-servo-pf-mirror-engage-11300";
+    mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
+}
+
+#[test]
+fn most_precise_model_reproduces_its_report() {
+    let dir = "models/experiments/arm-servo-pf-mirror-engage-11500";
     mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
 }
 
