@@ -7,7 +7,10 @@ share of the mean, and those among them whose forearm roll, wrist angle and wris
 each turned over 1 rad from where the EE was closest, the arm turned over on the way to
 another pose of the same EE.
 
-    python3 scripts/reach_trace.py POLICY [--envs 64] [--seed 5]
+    python3 scripts/reach_trace.py POLICY [--envs 64] [--seed 5] [--list]
+
+`--list` prints each episode that left its target: when and how close it came, its final
+errors, and how far each arm joint turned since.
 
 It runs the policy on its own task (noise and randomisation as trained) with the EE error
 observed: a policy trained without it reads the first 261 values only, so its actions are the
@@ -42,6 +45,7 @@ def main() -> None:
     parser.add_argument("policy", help="policy file or checkpoint")
     parser.add_argument("--envs", type=int, default=64)
     parser.add_argument("--seed", type=int, default=5)
+    parser.add_argument("--list", action="store_true", help="one line per episode that left its target")
     args = parser.parse_args()
     policy = lunar_cat.Policy.load(args.policy)
     env = lunar_cat.VecEnv(config=observed_task(policy.task_config), num_envs=args.envs, seed=args.seed)
@@ -57,6 +61,7 @@ def main() -> None:
     running = np.ones(args.envs, bool)
     # Each episode's closest EE position error after NEAR_AFTER_S, m, and the arm's joints there.
     closest = np.full(args.envs, np.inf)
+    closest_at = np.zeros(args.envs)
     arm_at_closest = np.zeros((args.envs, len(ARM)))
     print(f"{args.policy}: {args.envs} episodes, seed {args.seed}")
     print("time s | running | EE position error m | orientation error ° | target from base m")
@@ -69,6 +74,7 @@ def main() -> None:
             e_now = np.linalg.norm(obs[:, pos], axis=1)
             nearer = running & (e_now < closest)
             closest[nearer] = e_now[nearer]
+            closest_at[nearer] = (t + 1) * env.dt
             arm_at_closest[nearer] = obs[nearer, arm]
         if t in marks and not running.any():
             print(f"{(t + 1) * env.dt:6.2f} |       0 | every episode has ended")
@@ -86,8 +92,16 @@ def main() -> None:
     final_pos = np.linalg.norm(obs[:, pos], axis=1)
     final_rot = np.degrees(np.linalg.norm(obs[:, rot], axis=1))
     left = running & (closest < NEAR_M) & (final_pos > LEFT_M)
-    wrist_turn = np.abs(obs[:, arm] - arm_at_closest)[:, 3:]
-    turned = left & (wrist_turn > TURN_RAD).all(axis=1)
+    joint_turn = np.abs(obs[:, arm] - arm_at_closest)
+    turned = left & (joint_turn[:, 3:] > TURN_RAD).all(axis=1)
+    if args.list:
+        print("episode | closest m at s | final m, ° | arm joints' turn since, rad: " + " ".join(ARM))
+        for e in np.flatnonzero(left):
+            turns = " ".join(f"{v:.2f}" for v in joint_turn[e])
+            print(
+                f"{e} | {closest[e]:.3f} at {closest_at[e]:.2f} | "
+                f"{final_pos[e]:.3f}, {final_rot[e]:.0f} | {turns}" + (" | turned over" if turned[e] else "")
+            )
     for name, chosen in (("left their target", left), ("turned the arm over", turned)):
         share_pos, share_rot = final_pos[chosen].sum() / args.envs, final_rot[chosen].sum() / args.envs
         print(

@@ -143,6 +143,17 @@ def test_reach_trace_reads_the_ee_error_of_a_policy_without_it(tmp_path):
     assert set(counts) == {"left their target", "turned the arm over"}, r.stdout
     (left, ran), (turned, ran_too) = counts["left their target"], counts["turned the arm over"]
     assert ran == ran_too <= 4 and turned <= left <= ran
+    # --list: one line per episode that left its target, the same episodes.
+    listed = subprocess.run(
+        [sys.executable, str(SCRIPTS / "reach_trace.py"), str(run["policy"]), "--envs", "4", "--list"],
+        capture_output=True,
+        text=True,
+    )
+    assert listed.returncode == 0, listed.stderr
+    lines = listed.stdout.splitlines()
+    header = lines.index(next(line for line in lines if line.startswith("episode | closest")))
+    episodes = [line for line in lines[header + 1 :] if line[:1].isdigit()]
+    assert len(episodes) == left and all(len(line.split("|")) in (4, 5) for line in episodes)
 
 
 def write_safetensors(path: Path, tensors: dict, metadata: dict) -> Path:
