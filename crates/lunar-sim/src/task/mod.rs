@@ -332,12 +332,12 @@ pub struct TaskConfig {
     /// Metres that each radian of the goal's largest joint turn from the arm's pose adds to
     /// what the arm's own pose must cost over the goal's ([`ARM_GOAL_ENGAGE`]) for the servo
     /// to turn the joints to it (`arm_servo_goal_steps`), m/rad. 0, the default, adds
-    /// nothing. Why: an arm at the target, 2–4 cm and 5–9° off while the base rocks, still
-    /// costs [`ARM_GOAL_ENGAGE`] more than a pose with the wrist turned over, and the servo
-    /// left it for that pose, turning 1.2–3.4 rad over one to three seconds through poses 20 cm
-    /// and 90° off; 8 of 256 episodes of `arm-servo-pf-mirror-orient2-10800` ended in or just
-    /// after such a turn, 9–24 cm and 25–114° off (TRAINING_LOG §37). A far goal is worth the
-    /// way only from far off.
+    /// nothing. Why: an arm at the target, a few centimetres and degrees off while the base
+    /// rocks, still costs [`ARM_GOAL_ENGAGE`] more than a pose with the wrist turned over,
+    /// and the servo left it for that pose, turning 1.2–3.4 rad over one to three seconds
+    /// through poses 20 cm and 90° off; 8 of 256 episodes of
+    /// `arm-servo-pf-mirror-orient2-10800` ended in or just after such a turn, 9–24 cm and
+    /// 25–114° off (TRAINING_LOG §37). A far goal is worth the way only from far off.
     pub arm_goal_engage_per_rad: f32,
     /// Target sampling.
     pub command: CommandConfig,
