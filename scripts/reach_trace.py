@@ -30,6 +30,16 @@ ARM = ["waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotat
 NEAR_AFTER_S, NEAR_M, LEFT_M, TURN_RAD = 6.0, 0.04, 0.06, 1.0
 
 
+def left_and_turned(
+    running: np.ndarray, closest: np.ndarray, final_pos: np.ndarray, joint_turn: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Which episodes left their target, and which of those turned the arm over: `running`
+    (ran to the end), `closest` (m, after NEAR_AFTER_S), `final_pos` (m), `joint_turn` (each
+    arm joint's turn since the closest point, rad, in ARM's order)."""
+    left = running & (closest < NEAR_M) & (final_pos > LEFT_M)
+    return left, left & (joint_turn[:, 3:] > TURN_RAD).all(axis=1)
+
+
 def observed_task(task_config: str) -> str:
     """The task with the EE error observed (a TOML edit of the top-level switch)."""
     if "observe_ee_error = true" in task_config:
@@ -91,9 +101,8 @@ def main() -> None:
     )
     final_pos = np.linalg.norm(obs[:, pos], axis=1)
     final_rot = np.degrees(np.linalg.norm(obs[:, rot], axis=1))
-    left = running & (closest < NEAR_M) & (final_pos > LEFT_M)
     joint_turn = np.abs(obs[:, arm] - arm_at_closest)
-    turned = left & (joint_turn[:, 3:] > TURN_RAD).all(axis=1)
+    left, turned = left_and_turned(running, closest, final_pos, joint_turn)
     if args.list:
         print("episode | closest m at s | final m, ° | arm joints' turn since, rad: " + " ".join(ARM))
         for e in np.flatnonzero(left):

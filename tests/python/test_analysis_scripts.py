@@ -136,7 +136,7 @@ def test_reach_trace_reads_the_ee_error_of_a_policy_without_it(tmp_path):
     # out of those that ran to the end, the second a subset of the first.
     counts = {}
     for line in r.stdout.splitlines():
-        name, sep, rest = line.partition(": ")
+        name, _, rest = line.partition(": ")
         if name in ("left their target", "turned the arm over"):
             n, of = rest.split(" that ran")[0].split(" of ")
             counts[name] = (int(n), int(of))
@@ -154,6 +154,25 @@ def test_reach_trace_reads_the_ee_error_of_a_policy_without_it(tmp_path):
     header = lines.index(next(line for line in lines if line.startswith("episode | closest")))
     episodes = [line for line in lines[header + 1 :] if line[:1].isdigit()]
     assert len(episodes) == left and all(len(line.split("|")) in (4, 5) for line in episodes)
+
+
+def test_reach_trace_left_and_turned_by_hand():
+    sys.path.insert(0, str(SCRIPTS))
+    import numpy as np
+    from reach_trace import left_and_turned
+
+    # Five episodes: left with the wrist turned over; left with one wrist joint short of 1 rad;
+    # never within 4 cm; ended within 6 cm; ended early (not running) though it left.
+    running = np.array([True, True, True, True, False])
+    closest = np.array([0.01, 0.02, 0.05, 0.01, 0.01])
+    final = np.array([0.20, 0.08, 0.30, 0.05, 0.40])
+    turn = np.zeros((5, 6))
+    turn[0, 3:] = [1.5, 1.2, 2.0]
+    turn[1, 3:] = [1.5, 0.9, 2.0]
+    turn[[2, 3, 4], 3:] = 2.0
+    left, turned = left_and_turned(running, closest, final, turn)
+    assert left.tolist() == [True, True, False, False, False]
+    assert turned.tolist() == [True, False, False, False, False]
 
 
 def write_safetensors(path: Path, tensors: dict, metadata: dict) -> Path:

@@ -1946,7 +1946,8 @@ fn a_goal_a_long_way_round_engages_the_servo_only_when_it_gains_its_way() {
     target[4] += 0.3;
     assert!(target[4] < angle_hi, "{target:?} within {angle_hi}");
     // Standing, the arm brought to rest, then the target set: how far the forearm rolls,
-    // the worst position error on the way (m), and the errors after 8 s (m, rad).
+    // the worst position error on the way (m), and the errors after 8 s (m, rad); printed
+    // with the worst orientation error too (`-- --nocapture`).
     let run = |per_rad: f32| {
         let mut cfg = cfg.clone();
         cfg.arm_goal_engage_per_rad = per_rad;
@@ -1964,17 +1965,26 @@ fn a_goal_a_long_way_round_engages_the_servo_only_when_it_gains_its_way() {
         assert!(pos < 0.01 && rot < 0.02, "at rest: {pos} m, {rot} rad");
         let roll_at_rest = p.envs()[0].world().q()[15];
         p.envs_mut()[0].set_target(goal);
-        let mut worst = 0.0f32;
+        let (mut worst, mut worst_rot) = (0.0f32, 0.0f32);
         for _ in 0..400 {
             p.step(&zero_actions(1)).expect("steps");
-            worst = worst.max(final_errors(&p)[0].0);
+            let (pos, rot) = final_errors(&p)[0];
+            (worst, worst_rot) = (worst.max(pos), worst_rot.max(rot));
         }
         let rolled = (p.envs()[0].world().q()[15] - roll_at_rest).abs();
-        (rolled, worst, final_errors(&p)[0])
+        let left = final_errors(&p)[0];
+        eprintln!(
+            "per_rad {per_rad}: rolled {rolled:.2} rad; on the way {worst:.3} m and {:.0} deg \
+             off at worst; {:.4} m and {:.3} rad left after 8 s",
+            worst_rot.to_degrees(),
+            left.0,
+            left.1
+        );
+        (rolled, worst, left)
     };
-    // When written: unpriced, the servo rolled the forearm over in 5 s, the gripper 26 cm
-    // and 170 deg off on the way, and then gave the pose exactly; priced, the arm kept its
-    // branch, 0.28 rad off with the position kept.
+    // When written: unpriced, the servo rolled the forearm over, the gripper 26 cm and 180
+    // deg off on the way, and then gave the pose exactly; priced, the arm kept its branch,
+    // 0.28 rad off with the position kept.
     let (rolled, worst, (pos, rot)) = run(0.0);
     assert!(
         rolled > 2.5 && worst > 0.2 && pos < 0.005 && rot < 0.02,
