@@ -5,12 +5,17 @@ default pose at the end. Last, the episodes that left their target (TRAINING_LOG
 those that ran to the end, came within 4 cm of it after 6 s and ended over 6 cm off, their
 share of the mean, and those among them whose forearm roll, wrist angle and wrist rotate
 each turned over 1 rad from where the EE was closest, the arm turned over on the way to
-another pose of the same EE.
+another pose of the same EE. Then how often the base travelled over 5 cm, turned or tilted
+over 5° since the EE was closest (TRAINING_LOG section 38), in those that left their target
+and in those that came as close and stayed: the horizontal and yaw velocities observed,
+summed over the steps (the observation's noise has mean 0, and a base that turns as it
+goes is counted a little short), and the angle between the gravity observed then and at
+the end.
 
     python3 scripts/reach_trace.py POLICY [--envs 64] [--seed 5] [--list]
 
 `--list` prints each episode that left its target: when and how close it came, its final
-errors, and how far each arm joint turned since.
+errors, how far the base travelled, turned and tilted and each arm joint turned since.
 
 It runs the policy on its own task (noise and randomisation as trained) with the EE error
 observed: a policy trained without it reads the first 261 values only, so its actions are the
@@ -40,6 +45,13 @@ def left_and_turned(
     return left, left & (joint_turn[:, 3:] > TURN_RAD).all(axis=1)
 
 
+def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The angle between each row of `a` and of `b`, rad (0 where either is zero)."""
+    norms = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+    cos = np.divide((a * b).sum(axis=1), norms, out=np.ones(len(a)), where=norms > 0)
+    return np.arccos(np.clip(cos, -1.0, 1.0))
+
+
 def observed_task(task_config: str) -> str:
     """The task with the EE error observed (a TOML edit of the top-level switch)."""
     if "observe_ee_error = true" in task_config:
@@ -63,6 +75,9 @@ def main() -> None:
     pos, rot = (slice(*layout[k]) for k in ("ee_position_error", "ee_rotation_error"))
     arm = slice(layout["joint_position_offset"][0] + 12, layout["joint_position_offset"][1])
     target = slice(*layout["target_position"])
+    velocity = slice(*layout["base_linear_velocity"])
+    yaw_rate = layout["base_angular_velocity"][0] + 2
+    gravity = slice(*layout["projected_gravity"])
     obs, _ = env.reset()
     # One step short of the time limit: the last step's observation would be the next
     # episode's first (auto-reset).
@@ -73,6 +88,10 @@ def main() -> None:
     closest = np.full(args.envs, np.inf)
     closest_at = np.zeros(args.envs)
     arm_at_closest = np.zeros((args.envs, len(ARM)))
+    # The base's horizontal displacement since then, in its own frame, m, and its turn, rad.
+    travel = np.zeros((args.envs, 2))
+    turn = np.zeros(args.envs)
+    gravity_at_closest = np.zeros((args.envs, 3))
     print(f"{args.policy}: {args.envs} episodes, seed {args.seed}")
     print("time s | running | EE position error m | orientation error ° | target from base m")
     for t in range(steps):
@@ -86,6 +105,10 @@ def main() -> None:
             closest[nearer] = e_now[nearer]
             closest_at[nearer] = (t + 1) * env.dt
             arm_at_closest[nearer] = obs[nearer, arm]
+            travel += obs[:, velocity][:, :2] * env.dt
+            turn += obs[:, yaw_rate] * env.dt
+            travel[nearer], turn[nearer] = 0.0, 0.0
+            gravity_at_closest[nearer] = obs[nearer, gravity]
         if t in marks and not running.any():
             print(f"{(t + 1) * env.dt:6.2f} |       0 | every episode has ended")
         elif t in marks:
@@ -102,14 +125,31 @@ def main() -> None:
     final_pos = np.linalg.norm(obs[:, pos], axis=1)
     final_rot = np.degrees(np.linalg.norm(obs[:, rot], axis=1))
     joint_turn = np.abs(obs[:, arm] - arm_at_closest)
+    base_travel = np.linalg.norm(travel, axis=1)
+    tilt = np.degrees(angle_between(obs[:, gravity], gravity_at_closest))
     left, turned = left_and_turned(running, closest, final_pos, joint_turn)
     if args.list:
-        print("episode | closest m at s | final m, ° | arm joints' turn since, rad: " + " ".join(ARM))
+        print(
+            "episode | closest m at s | final m, ° | base travel m, turn °, tilt ° since"
+            + " | arm joints' turn since, rad: "
+            + " ".join(ARM)
+        )
         for e in np.flatnonzero(left):
             turns = " ".join(f"{v:.2f}" for v in joint_turn[e])
             print(
-                f"{e} | {closest[e]:.3f} at {closest_at[e]:.2f} | "
-                f"{final_pos[e]:.3f}, {final_rot[e]:.0f} | {turns}" + (" | turned over" if turned[e] else "")
+                f"{e} | {closest[e]:.3f} at {closest_at[e]:.2f} | {final_pos[e]:.3f}, {final_rot[e]:.0f} | "
+                f"{base_travel[e]:.3f}, {math.degrees(turn[e]):.0f}, {tilt[e]:.0f} | {turns}"
+                + (" | turned over" if turned[e] else "")
+            )
+    stayed = running & (closest < NEAR_M) & ~left
+    for name, chosen in (("left their target", left), ("came within it and stayed", stayed)):
+        if chosen.any():
+            print(
+                f"base travel since the EE was closest, {name}: "
+                f"median {np.median(base_travel[chosen]):.3f} m, "
+                f"over 5 cm in {(base_travel[chosen] > 0.05).sum()} of {chosen.sum()}; "
+                f"turn over 5° in {(np.abs(turn[chosen]) > math.radians(5)).sum()}, "
+                f"tilt over 5° in {(tilt[chosen] > 5).sum()}"
             )
     for name, chosen in (("left their target", left), ("turned the arm over", turned)):
         share_pos, share_rot = final_pos[chosen].sum() / args.envs, final_rot[chosen].sum() / args.envs

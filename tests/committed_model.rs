@@ -10,7 +10,9 @@
 //! (`arm-servo-pf-mirror-orient2-10800/`, §36), and that checkpoint with its arm servo's
 //! far goals priced (`arm-servo-pf-mirror-orient2-10800-engage/`, §37), and trained on with
 //! that price for 500 and 700 iterations (`arm-servo-pf-mirror-engage-11300/`, and the most
-//! precise, `arm-servo-pf-mirror-engage-11500/`, §37). The full evaluations stay out of CI.
+//! precise in orientation, `arm-servo-pf-mirror-engage-11500/`, §37), and for 100 more, the
+//! closest in position (`arm-servo-pf-mirror-engage-11600/`, §38). The full evaluations stay
+//! out of CI.
 
 use std::path::{Path, PathBuf};
 
@@ -88,6 +90,12 @@ fn trained_with_the_price_model_reproduces_its_report() {
 #[test]
 fn most_precise_model_reproduces_its_report() {
     let dir = "models/experiments/arm-servo-pf-mirror-engage-11500";
+    mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
+}
+
+#[test]
+fn closest_in_position_model_reproduces_its_report() {
+    let dir = "models/experiments/arm-servo-pf-mirror-engage-11600";
     mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
 }
 

@@ -153,7 +153,7 @@ def test_reach_trace_reads_the_ee_error_of_a_policy_without_it(tmp_path):
     lines = listed.stdout.splitlines()
     header = lines.index(next(line for line in lines if line.startswith("episode | closest")))
     episodes = [line for line in lines[header + 1 :] if line[:1].isdigit()]
-    assert len(episodes) == left and all(len(line.split("|")) in (4, 5) for line in episodes)
+    assert len(episodes) == left and all(len(line.split("|")) in (5, 6) for line in episodes)
 
 
 def test_reach_trace_left_and_turned_by_hand():
@@ -173,6 +173,19 @@ def test_reach_trace_left_and_turned_by_hand():
     left, turned = left_and_turned(running, closest, final, turn)
     assert left.tolist() == [True, True, False, False, False]
     assert turned.tolist() == [True, False, False, False, False]
+
+
+def test_reach_trace_angle_between_by_hand():
+    sys.path.insert(0, str(SCRIPTS))
+    import numpy as np
+    from reach_trace import angle_between
+
+    # Gravity seen from a level base, from one tilted 10° (and scaled: only directions
+    # count), upside down, and a zero row.
+    level = np.array([[0.0, 0.0, -1.0]] * 4)
+    t = np.radians(10.0)
+    other = np.array([[0, 0, -1], [2 * np.sin(t), 0, -2 * np.cos(t)], [0, 0, 1], [0, 0, 0]])
+    assert np.allclose(np.degrees(angle_between(level, other)), [0.0, 10.0, 180.0, 0.0], atol=1e-6)
 
 
 def write_safetensors(path: Path, tensors: dict, metadata: dict) -> Path:

@@ -729,7 +729,9 @@ impl<E: VecEnv> Runner<E> {
     }
 
     /// Restores a checkpoint written by [`Runner::save_checkpoint`] for exact resume. The
-    /// network shapes, env sizes and constraint list must match this runner.
+    /// network shapes, observation and action sizes and constraint list must match this
+    /// runner. With another number of envs it resumes too, but not exactly: the envs are
+    /// reset and their episodes start over.
     pub fn load_checkpoint(&mut self, path: &Path) -> Result<(), RunnerError> {
         let st = SafeTensors::read(path)?;
         let ctx = |e: FileError| match e {
@@ -756,12 +758,15 @@ impl<E: VecEnv> Runner<E> {
                 RunnerError::File(FileError::Corrupt(format!("checkpoint metadata: {e}")))
             })?;
         let n = self.env.num_envs();
-        if info["num_envs"].as_u64() != Some(n as u64) {
-            return Err(RunnerError::Mismatch(format!(
-                "checkpoint has {} envs, this run has {n}",
-                info["num_envs"]
-            )));
-        }
+        let saved_envs = info["num_envs"].as_u64().ok_or_else(|| {
+            RunnerError::File(FileError::Corrupt(
+                "checkpoint metadata: bad num_envs".into(),
+            ))
+        })? as usize;
+        // A resume may change the number of envs, to fine-tune on a larger batch (TRAINING_LOG
+        // §38): the policy, optimiser, CaT and curriculum state carry over, the episodes start
+        // over and so do their running sums.
+        let same_envs = saved_envs == n;
         let specs: Vec<crate::env::ConstraintSpec> =
             serde_json::from_value(info["constraints"].clone())
                 .map_err(|e| RunnerError::File(FileError::Corrupt(format!("constraints: {e}"))))?;
@@ -778,12 +783,16 @@ impl<E: VecEnv> Runner<E> {
         let lr = st.get_f64("optim.learning_rate", Some(&[1])).map_err(ctx)?[0];
         let k = specs.len();
         let cmax = st.get_f32("cat.running_max", Some(&[k])).map_err(ctx)?;
-        let er = st
-            .get_f64("runner.episode_return", Some(&[n]))
-            .map_err(ctx)?;
-        let el = st
-            .get_f64("runner.episode_length", Some(&[n]))
-            .map_err(ctx)?;
+        let (er, el) = if same_envs {
+            (
+                st.get_f64("runner.episode_return", Some(&[n]))
+                    .map_err(ctx)?,
+                st.get_f64("runner.episode_length", Some(&[n]))
+                    .map_err(ctx)?,
+            )
+        } else {
+            (vec![0.0; n], vec![0.0; n])
+        };
         let rng_bytes = st.get_u8("runner.rng_chacha8").map_err(ctx)?;
         if rng_bytes.len() != 32 + 8 + 16 {
             return Err(RunnerError::File(FileError::Corrupt(
@@ -809,8 +818,8 @@ impl<E: VecEnv> Runner<E> {
         rng.set_stream(u64::from_le_bytes(rng_bytes[32..40].try_into().unwrap()));
         rng.set_word_pos(u128::from_le_bytes(rng_bytes[40..56].try_into().unwrap()));
         match st.get_u8("env.state") {
-            Ok(s) => self.env.load_state(s).map_err(RunnerError::Mismatch)?,
-            Err(_) => self.env.reset(rng.next_u64()),
+            Ok(s) if same_envs => self.env.load_state(s).map_err(RunnerError::Mismatch)?,
+            _ => self.env.reset(rng.next_u64()),
         }
         // Checkpoints written before the curricula were stored start them again.
         if let Ok(c) = st.get_f32("env.curriculum", None) {

@@ -103,10 +103,6 @@ fn bad_checkpoints_give_clear_errors() {
         "{e}"
     );
 
-    let mut r3 = Runner::new(PointMass::new(8, true), cfg(4)).unwrap();
-    let e = r3.load_checkpoint(&ck).unwrap_err();
-    assert!(e.to_string().contains("16 envs"), "{e}");
-
     let mut r4 = Runner::new(PointMass::new(16, false), cfg(4)).unwrap();
     assert!(r4
         .load_checkpoint(&ck)
@@ -121,6 +117,39 @@ fn bad_checkpoints_give_clear_errors() {
         .unwrap_err()
         .to_string()
         .contains("not a training checkpoint"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_resume_may_change_the_number_of_envs() {
+    let dir = tmpdir("envs");
+    let ck = dir.join("ck.safetensors");
+    let mut r = Runner::new(PointMass::new(16, true), cfg(5)).unwrap();
+    for _ in 0..2 {
+        r.step_iteration().unwrap();
+    }
+    r.save_checkpoint(&ck).unwrap();
+    // Twice the envs: the policy and the iteration carry over, and it trains on.
+    let mut wide = Runner::new(PointMass::new(32, true), cfg(6)).unwrap();
+    wide.load_checkpoint(&ck).unwrap();
+    assert_eq!(wide.iteration(), 2);
+    assert_eq!(wide.ac.params, r.ac.params);
+    assert_eq!(wide.norm, r.norm);
+    let m = wide.step_iteration().unwrap();
+    assert_eq!(m.iteration, 2);
+    assert_eq!(
+        m.total_env_steps,
+        2 * 16 * 16 + 32 * 16,
+        "a step of 32 envs"
+    );
+    assert!(m.mean_reward.is_finite());
+    // The same envs as the checkpoint: still the exact resume (env state restored).
+    let mut same = Runner::new(PointMass::new(16, true), cfg(6)).unwrap();
+    same.load_checkpoint(&ck).unwrap();
+    assert_eq!(
+        strip(same.step_iteration().unwrap()),
+        strip(r.step_iteration().unwrap())
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
