@@ -33,6 +33,9 @@ ARM = ["waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotat
 # An episode left its target when it came within NEAR_M of it after NEAR_AFTER_S and ended
 # over LEFT_M off; it turned over when each wrist joint turned over TURN_RAD since then.
 NEAR_AFTER_S, NEAR_M, LEFT_M, TURN_RAD = 6.0, 0.04, 0.06, 1.0
+# The base moved since the EE was closest when it travelled over MOVED_M, or turned or tilted
+# over MOVED_DEG.
+MOVED_M, MOVED_DEG = 0.05, 5.0
 
 
 def left_and_turned(
@@ -43,6 +46,14 @@ def left_and_turned(
     arm joint's turn since the closest point, rad, in ARM's order)."""
     left = running & (closest < NEAR_M) & (final_pos > LEFT_M)
     return left, left & (joint_turn[:, 3:] > TURN_RAD).all(axis=1)
+
+
+def base_moved(
+    travel: np.ndarray, turn: np.ndarray, tilt_deg: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Which bases travelled (`travel`, m), turned (`turn`, rad, either way) and tilted
+    (`tilt_deg`, °) more than MOVED_M and MOVED_DEG since the EE was closest."""
+    return travel > MOVED_M, np.abs(np.degrees(turn)) > MOVED_DEG, tilt_deg > MOVED_DEG
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -142,14 +153,15 @@ def main() -> None:
                 + (" | turned over" if turned[e] else "")
             )
     stayed = running & (closest < NEAR_M) & ~left
+    travelled, turned_base, tilted = base_moved(base_travel, turn, tilt)
     for name, chosen in (("left their target", left), ("came within it and stayed", stayed)):
         if chosen.any():
             print(
                 f"base travel since the EE was closest, {name}: "
                 f"median {np.median(base_travel[chosen]):.3f} m, "
-                f"over 5 cm in {(base_travel[chosen] > 0.05).sum()} of {chosen.sum()}; "
-                f"turn over 5° in {(np.abs(turn[chosen]) > math.radians(5)).sum()}, "
-                f"tilt over 5° in {(tilt[chosen] > 5).sum()}"
+                f"over {100 * MOVED_M:.0f} cm in {travelled[chosen].sum()} of {chosen.sum()}; "
+                f"turn over {MOVED_DEG:.0f}° in {turned_base[chosen].sum()}, "
+                f"tilt over {MOVED_DEG:.0f}° in {tilted[chosen].sum()}"
             )
     for name, chosen in (("left their target", left), ("turned the arm over", turned)):
         share_pos, share_rot = final_pos[chosen].sum() / args.envs, final_rot[chosen].sum() / args.envs

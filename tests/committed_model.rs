@@ -9,10 +9,9 @@
 //! term (`arm-servo-pf-mirror-orient-10250/`, §35), for 550 more with that term weighted 2
 //! (`arm-servo-pf-mirror-orient2-10800/`, §36), and that checkpoint with its arm servo's
 //! far goals priced (`arm-servo-pf-mirror-orient2-10800-engage/`, §37), and trained on with
-//! that price for 500 and 700 iterations (`arm-servo-pf-mirror-engage-11300/`, and the most
-//! precise in orientation, `arm-servo-pf-mirror-engage-11500/`, §37), and for 100 more, the
-//! closest in position (`arm-servo-pf-mirror-engage-11600/`, §38). The full evaluations stay
-//! out of CI.
+//! that price for 500 and 700 iterations (`arm-servo-pf-mirror-engage-11300/` and
+//! `arm-servo-pf-mirror-engage-11500/`, §37), and for 100 more, the closest in position
+//! (`arm-servo-pf-mirror-engage-11600/`, §38). The full evaluations stay out of CI.
 
 use std::path::{Path, PathBuf};
 
@@ -88,7 +87,7 @@ fn trained_with_the_price_model_reproduces_its_report() {
 }
 
 #[test]
-fn most_precise_model_reproduces_its_report() {
+fn trained_700_iterations_with_the_price_model_reproduces_its_report() {
     let dir = "models/experiments/arm-servo-pf-mirror-engage-11500";
     mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
 }

@@ -188,6 +188,22 @@ def test_reach_trace_angle_between_by_hand():
     assert np.allclose(np.degrees(angle_between(level, other)), [0.0, 10.0, 180.0, 0.0], atol=1e-6)
 
 
+def test_reach_trace_base_moved_by_hand():
+    sys.path.insert(0, str(SCRIPTS))
+    import numpy as np
+    from reach_trace import base_moved
+
+    # Five bases: still; travelled 6 cm; turned 6° the other way; tilted 6°; and one just
+    # short of every threshold (4.9 cm, 4.9°, 4.9°).
+    travel = np.array([0.0, 0.06, 0.0, 0.0, 0.049])
+    turn = np.radians([0.0, 0.0, -6.0, 0.0, 4.9])
+    tilt = np.array([0.0, 0.0, 0.0, 6.0, 4.9])
+    travelled, turned, tilted = base_moved(travel, turn, tilt)
+    assert travelled.tolist() == [False, True, False, False, False]
+    assert turned.tolist() == [False, False, True, False, False]
+    assert tilted.tolist() == [False, False, False, True, False]
+
+
 def write_safetensors(path: Path, tensors: dict, metadata: dict) -> Path:
     """A safetensors file from {name: (dtype, shape, values)}."""
     header, body = {"__metadata__": metadata}, b""
