@@ -9,7 +9,8 @@
 //!   steps with either above the tilt constraint's 0.3 rad;
 //! - the base's height above the terrain under it and its horizontal speed;
 //! - the horizontal distance from the base to the target;
-//! - for a calf, its knee's height above the terrain and the calf joint's angle;
+//! - for a calf, its knee's height above the terrain, the calf joint's angle and the
+//!   calf's clearance over the terrain (`World::calf_clearances`);
 //! - the seconds into the episode;
 //! - the arm's fastest joint, rad/s, the EE's horizontal reach from the base, m, and
 //!   its sideways offset in the base frame, m, left positive.
@@ -20,7 +21,7 @@
 //! the onset to the contact: whether the arm was swinging as the base began to roll
 //! (TRAINING_LOG.md, section 29), and how many of those contacts came rolled right.
 //!
-//! `cargo run --release --example contact_probe -- POLICY_FILE`
+//! `cargo run --release --example contact_probe -- POLICY_FILE [SEED]` (seed 0 by default)
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -31,7 +32,6 @@ use lunar_sim::env::EnvPool;
 use lunar_sim::task::{roll_pitch, Env};
 
 const ENVS: usize = 256;
-const SEED: u64 = 0;
 /// The base-tilt constraint's limit, rad (SPEC §5).
 const TILT_LIMIT: f32 = 0.3;
 /// Roll and pitch, rad, within which the base counts as level for the onset table.
@@ -47,8 +47,9 @@ struct Snapshot {
     speed: f32,
     target_distance: f32,
     seconds: f32,
-    /// Knee height above the terrain (m) and calf angle (rad), per leg FL, FR, RL, RR.
-    knees: [[f32; 2]; 4],
+    /// Knee height above the terrain (m), calf angle (rad) and calf clearance (m), per leg
+    /// FL, FR, RL, RR.
+    knees: [[f32; 3]; 4],
     /// The largest of the arm joints' speeds, rad/s.
     arm_speed: f32,
     /// The EE's horizontal distance from the base, m.
@@ -69,11 +70,13 @@ impl Snapshot {
         let v = world.base_linvel();
         let target = env.target().translation;
         let ground = world.ground();
+        let clearances = world.calf_clearances();
         let knees = std::array::from_fn(|leg| {
             let knee = world.link_pose(calves[leg]).translation;
             [
                 knee.z - ground.height_at(knee.x, knee.y),
                 world.q()[3 * leg + 2],
+                clearances[leg],
             ]
         });
         let ee = world.ee_pose().translation;
@@ -118,21 +121,20 @@ impl Mean {
         t.ee_reach += s.ee_reach;
         t.ee_left += s.ee_left;
         for (a, b) in t.knees.iter_mut().zip(&s.knees) {
-            a[0] += b[0];
-            a[1] += b[1];
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += y;
+            }
         }
     }
 
-    /// One table row; `leg` picks the knee columns (None: the rear legs' mean).
-    fn row(&self, label: &str, leg: Option<usize>) -> String {
+    /// One table row; `legs` picks the knee columns, their mean over those legs.
+    fn row(&self, label: &str, legs: &[usize]) -> String {
         let n = self.n.max(1) as f32;
         let t = &self.sum;
-        let knee = |k: usize| match leg {
-            Some(l) => t.knees[l][k] / n,
-            None => (t.knees[2][k] + t.knees[3][k]) / (2.0 * n),
-        };
+        let knee =
+            |k: usize| legs.iter().map(|l| t.knees[*l][k]).sum::<f32>() / (n * legs.len() as f32);
         format!(
-            "{label} | {} | {:.1} | {:.1} | {:.0} % | {:.3} | {:.3} | {:.2} | {:.3} | {:.2} | {:.1} | {:.2} | {:.2} | {:.2}",
+            "{label} | {} | {:.1} | {:.1} | {:.0} % | {:.3} | {:.3} | {:.2} | {:.3} | {:.2} | {:.3} | {:.1} | {:.2} | {:.2} | {:.2}",
             self.n,
             t.pitch_deg / n,
             t.roll_deg / n,
@@ -142,6 +144,7 @@ impl Mean {
             t.target_distance / n,
             knee(0),
             knee(1),
+            knee(2),
             t.seconds / n,
             t.arm_speed / n,
             t.ee_reach / n,
@@ -151,15 +154,17 @@ impl Mean {
 }
 
 fn main() {
-    let path = std::env::args()
-        .nth(1)
-        .expect("usage: contact_probe POLICY_FILE");
+    let usage = "usage: contact_probe POLICY_FILE [SEED]";
+    let path = std::env::args().nth(1).expect(usage);
+    let seed: u64 = std::env::args()
+        .nth(2)
+        .map_or(0, |s| s.parse().expect(usage));
     let (mut policy, mut task) =
         load_lunar_policy(Path::new(&path), ENVS).unwrap_or_else(|e| panic!("{e}"));
     task.command.use_paper_protocol();
     let dt = task.policy_dt();
     let max_steps = task.episode_steps() + 1;
-    let mut pool = EnvPool::new(task, ENVS, SEED).unwrap_or_else(|e| panic!("{e}"));
+    let mut pool = EnvPool::new(task, ENVS, seed).unwrap_or_else(|e| panic!("{e}"));
     pool.reset();
     let links: Vec<String> = pool.envs()[0]
         .world()
@@ -220,19 +225,21 @@ fn main() {
         }
     }
     println!(
-        "{ENVS} episodes (seed {SEED}): the state one policy step before the first body contact"
+        "{ENVS} episodes (seed {seed}): the state one policy step before the first body contact"
     );
-    let header = "link | n | pitch deg | roll deg | tilt > 0.3 rad | base height m | speed m/s | to target m | knee height m | calf rad | s | arm's fastest joint rad/s | EE reach m | EE left m";
+    let header = "link | n | pitch deg | roll deg | tilt > 0.3 rad | base height m | speed m/s | to target m | knee height m | calf rad | calf clearance m | s | arm's fastest joint rad/s | EE reach m | EE left m";
     let leg_of = |name: &str| {
         ["FL", "FR", "RL", "RR"]
             .iter()
             .position(|p| name.starts_with(p) && name.ends_with("calf"))
+            .map_or(vec![2, 3], |leg| vec![leg])
     };
     println!("{header}");
     for (name, mean) in &by_link {
-        println!("{}", mean.row(name, leg_of(name)));
+        println!("{}", mean.row(name, &leg_of(name)));
     }
-    println!("{}", every_step.row("every step (rear knees)", None));
+    println!("{}", every_step.row("every step (rear knees)", &[2, 3]));
+    println!("{}", every_step.row("every step (front knees)", &[0, 1]));
     println!();
     println!(
         "the contacts made tilted past {TILT_LIMIT} rad: the state at the roll's onset, the last step within {ONSET_TILT} rad of level (s: to the contact)"
@@ -240,6 +247,6 @@ fn main() {
     println!("{rolled_right} of the {tilted_contacts} rolled right (roll > 0)");
     println!("{header}");
     for (name, mean) in &onset_by_link {
-        println!("{}", mean.row(name, leg_of(name)));
+        println!("{}", mean.row(name, &leg_of(name)));
     }
 }

@@ -86,6 +86,9 @@ pub struct RobotModel {
     pub foot_radius: f32,
     /// Every other robot collider with the index (into `links`) of its link.
     pub body_colliders: Vec<(ColliderHandle, usize)>,
+    /// Each calf's cylinders (the shin above its foot), FL, FR, RL, RR: the body colliders
+    /// that end most episodes that end early, whose clearance the task may pay for.
+    pub calf_cylinders: [Vec<ColliderHandle>; NUM_FEET],
     /// Index (into `links`) of the link carrying the end effector.
     pub ee_link: usize,
     /// End-effector frame in that link's frame.
@@ -241,6 +244,7 @@ pub fn load_robot(urdf: &str, cfg: &RobotConfig) -> Result<(PhysicsState, RobotM
     let mut feet = Vec::with_capacity(NUM_FEET);
     let mut foot_radius = 0.0;
     let mut body_colliders = Vec::new();
+    let mut calf_cylinders: [Vec<ColliderHandle>; NUM_FEET] = Default::default();
     for (i, h) in handles.links.iter().enumerate() {
         let foot_slot = FOOT_LINKS.iter().position(|n| *n == link_names[i]);
         for c in &h.colliders {
@@ -253,6 +257,9 @@ pub fn load_robot(urdf: &str, cfg: &RobotConfig) -> Result<(PhysicsState, RobotM
                     foot_radius = radius;
                 }
                 _ => {
+                    if let (Some(slot), Some(_)) = (foot_slot, collider.shape().as_cylinder()) {
+                        calf_cylinders[slot].push(c.handle);
+                    }
                     collider.set_friction(cfg.body_friction);
                     body_colliders.push((c.handle, i));
                 }
@@ -265,6 +272,9 @@ pub fn load_robot(urdf: &str, cfg: &RobotConfig) -> Result<(PhysicsState, RobotM
             "expected {NUM_FEET} foot spheres on the calves, found {}",
             feet.len()
         ));
+    }
+    if let Some(leg) = calf_cylinders.iter().position(Vec::is_empty) {
+        return Err(format!("calf {} has no cylinder", FOOT_LINKS[leg]));
     }
 
     // The end effector: a massless link (squeezed away by the loader) on the gripper.
@@ -322,6 +332,7 @@ pub fn load_robot(urdf: &str, cfg: &RobotConfig) -> Result<(PhysicsState, RobotM
         links,
         joints: joints.try_into().map_err(|_| "joint count")?,
         feet: std::array::from_fn(|i| feet[i].1),
+        calf_cylinders,
         foot_radius,
         body_colliders,
         ee_link,

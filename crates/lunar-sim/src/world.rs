@@ -472,6 +472,45 @@ impl World {
         *self.state.bodies[self.template.model.links[link].body].position()
     }
 
+    /// Each calf's clearance over the terrain, FL, FR, RL, RR, m (negative when it is in
+    /// the terrain): the least, over its cylinders and over the two ends and the middle of
+    /// each one's axis, of the point's height over the terrain straight below it, less
+    /// the vertical reach of the rim there, r·√(1 − a_z²) for an axis `a`. Exact over flat
+    /// ground; over rough ground the terrain is sampled under those points only. Why: a
+    /// calf on the terrain is what ends most of the episodes that end early
+    /// (TRAINING_LOG §38), and CaT only sees it once it touches.
+    pub fn calf_clearances(&self) -> [f32; NUM_FEET] {
+        let model = &self.template.model;
+        std::array::from_fn(|leg| {
+            model.calf_cylinders[leg]
+                .iter()
+                .map(|handle| self.cylinder_clearance(*handle))
+                .fold(f32::INFINITY, f32::min)
+        })
+    }
+
+    /// [`World::calf_clearances`] for one cylinder collider.
+    fn cylinder_clearance(&self, handle: ColliderHandle) -> f32 {
+        let collider = &self.state.colliders[handle];
+        let cylinder = collider
+            .shape()
+            .as_cylinder()
+            .expect("calf_cylinders holds cylinders only");
+        let body = collider.parent().expect("a calf cylinder is on its link");
+        let local = collider.position_wrt_parent().copied().unwrap_or_default();
+        let pose = *self.state.bodies[body].position() * local;
+        let axis = pose.rotation * Vector::Y;
+        let rim = cylinder.radius * (1.0 - axis.z * axis.z).max(0.0).sqrt();
+        let ground = &self.template.ground;
+        [-1.0f32, 0.0, 1.0]
+            .iter()
+            .map(|s| {
+                let p = pose.translation + axis * (s * cylinder.half_height);
+                p.z - ground.height_at(p.x, p.y) - rim
+            })
+            .fold(f32::INFINITY, f32::min)
+    }
+
     /// World pose of the end-effector frame (between the gripper's finger pads).
     pub fn ee_pose(&self) -> Pose {
         let m = &self.template.model;

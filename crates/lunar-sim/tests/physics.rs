@@ -508,3 +508,47 @@ fn the_arm_search_finds_the_joints_of_a_reachable_ee_position() {
     let (q, _) = world.arm_search(&start, &pinned, |ee| (ee.translation - goal).length());
     assert_eq!(q[12], start.q[12]);
 }
+
+#[test]
+fn calf_clearances_match_parry_distances_over_flat_ground() {
+    let t = template(Gravity::Moon, TerrainPreset::Flat);
+    let mut world = World::new(t.clone());
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    // The flat terrain as a slab whose top is the terrain's height: parry's distance
+    // from each calf's cylinders to it is the clearance, found by GJK, not by our formula
+    // (to within GJK's tolerance: it stops up to 0.4 mm over the exact distance here).
+    let top = world.ground().height_at(0.0, 0.0);
+    let slab = Cuboid::new(Vector::new(50.0, 50.0, 1.0));
+    let slab_pose = Pose::from_translation(Vector::new(0.0, 0.0, top - 1.0));
+    let mut compared = 0;
+    for _ in 0..40 {
+        let mut s = random_state(&mut world, &mut rng);
+        s.base_position.z = top + rng.random_range(0.2..0.5);
+        world.reset(&s);
+        let ours = world.calf_clearances();
+        for (leg, handles) in t.model.calf_cylinders.iter().enumerate() {
+            let gjk = handles
+                .iter()
+                .map(|h| {
+                    let collider = &world.physics().colliders[*h];
+                    let body = &world.physics().bodies[collider.parent().unwrap()];
+                    let pose = *body.position() * *collider.position_wrt_parent().unwrap();
+                    rapier3d::parry::query::distance(&pose, collider.shape(), &slab_pose, &slab)
+                        .unwrap()
+                        .distance
+                })
+                .fold(f32::INFINITY, f32::min);
+            if gjk > 1e-3 {
+                assert!(
+                    (ours[leg] - gjk).abs() < 1e-3,
+                    "leg {leg}: ours {} parry {gjk}",
+                    ours[leg]
+                );
+                compared += 1;
+            } else {
+                assert!(ours[leg] < 1e-3, "leg {leg} touches: ours {}", ours[leg]);
+            }
+        }
+    }
+    assert!(compared > 100, "only {compared} calves clear of the ground");
+}

@@ -9,9 +9,9 @@ use lunar_sim::task::constraint::{
     violations, ConstraintConfig, ConstraintInputs, JointLimits, CONSTRAINT_NAMES, NUM_CONSTRAINTS,
 };
 use lunar_sim::task::reward::{
-    action_rate_reward, approach_reward, base_gate, heading_reward, joint_power,
-    orientation_reward, pose_reward, position_reward, power_reward, task_reward, GateForm,
-    RewardConfig, SigmaSchedule,
+    action_rate_reward, approach_reward, base_gate, calf_clearance_reward, heading_reward,
+    joint_power, orientation_reward, pose_reward, position_reward, power_reward, task_reward,
+    GateForm, RewardConfig, SigmaSchedule,
 };
 use lunar_sim::task::{wrap_angle, TaskConfig, ACTION_DIM, EE_ERROR_LAYOUT, OBS_DIM, OBS_LAYOUT};
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
@@ -2002,4 +2002,42 @@ fn a_goal_a_long_way_round_engages_the_servo_only_when_it_gains_its_way() {
             .unwrap_err()
             .contains("arm_goal_engage_per_rad must be in 0..=1 m/rad"));
     }
+}
+
+#[test]
+fn calf_clearance_term_by_hand() {
+    let cfg = RewardConfig::default();
+    assert_eq!(
+        (cfg.calf_clearance_weight, cfg.calf_clearance_height),
+        (0.0, 0.05),
+        "off by default: the paper has no such term"
+    );
+    // Shares 1 (10 cm, over the 5 cm), 0.5 (2.5 cm), 0 (1 cm into the terrain), 1 (5 cm).
+    let shares = calf_clearance_reward(&[0.1, 0.025, -0.01, 0.05], 0.05);
+    assert!(close(shares, 0.625, 1e-6), "{shares}");
+    assert_eq!(calf_clearance_reward(&[0.3; 4], 0.05), 1.0);
+}
+
+#[test]
+fn calf_clearance_term_reads_the_worlds_calves() {
+    let mut cfg = flat_task();
+    cfg.reward.calf_clearance_weight = 0.5;
+    cfg.reward.calf_clearance_height = 0.2;
+    let pool = EnvPool::new(cfg, 1, 3).unwrap();
+    let env = &pool.envs()[0];
+    let clearances = env.world().calf_clearances();
+    // Standing, every calf is clear of the flat ground, and under 0.2 m of it.
+    assert!(
+        clearances.iter().all(|c| (0.0..0.2).contains(c)),
+        "{clearances:?}"
+    );
+    let (pos, rot) = env.ee_errors();
+    let terms = env.reward_terms(pool.shared(), pos, rot);
+    let by_hand = 0.5 * clearances.iter().map(|c| c / 0.2).sum::<f32>() / 4.0;
+    assert!(
+        close(terms.calf_clearance, by_hand, 1e-6),
+        "{} against {by_hand}",
+        terms.calf_clearance
+    );
+    println!("standing calf clearances, m: {clearances:?}");
 }

@@ -24,9 +24,9 @@ use constraint::{
     violations, ConstraintConfig, ConstraintInputs, JointLimits, HARD, NUM_CONSTRAINTS,
 };
 use reward::{
-    action_rate_reward, approach_reward, base_gate, heading_reward, joint_power,
-    orientation_reward, pose_reward, position_reward, power_reward, stance_reward, task_reward,
-    RewardConfig, RewardTerms, REWARD_TERMS,
+    action_rate_reward, approach_reward, base_gate, calf_clearance_reward, heading_reward,
+    joint_power, orientation_reward, pose_reward, position_reward, power_reward, stance_reward,
+    task_reward, RewardConfig, RewardTerms, REWARD_TERMS,
 };
 use stance::{nearest_stance, stance_distance, Stance, StanceTable};
 
@@ -1432,6 +1432,12 @@ impl Env {
                 * heading_reward(self.heading_error(shared), cfg.heading_sigma),
             stance: if cfg.stance_weight > 0.0 {
                 cfg.stance_weight * stance_reward(self.stance_distance(shared), cfg.stance_scale)
+            } else {
+                0.0
+            },
+            calf_clearance: if cfg.calf_clearance_weight > 0.0 {
+                cfg.calf_clearance_weight
+                    * calf_clearance_reward(&w.calf_clearances(), cfg.calf_clearance_height)
             } else {
                 0.0
             },

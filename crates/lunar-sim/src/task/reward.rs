@@ -108,6 +108,14 @@ pub struct RewardConfig {
     /// Most arm samples kept per target, each turned through the waist's range into an arc
     /// of stances.
     pub stance_count: usize,
+    /// Weight of the additive calf-clearance term, the mean over the calves of
+    /// min(1, max(0, c/calf_clearance_height)), c a calf's clearance over the terrain, m
+    /// ([`crate::world::World::calf_clearances`]; 0 = off, the paper's set of terms). Why: a calf on the terrain ends most of the episodes that end early, and
+    /// CaT's contact constraint only sees it once it touches (TRAINING_LOG §38); this pays,
+    /// before that, for keeping the shins clear.
+    pub calf_clearance_weight: f32,
+    /// Clearance at and above which a calf earns its whole share of the term, m.
+    pub calf_clearance_height: f32,
     /// Stepwise tightening of σ_pos and σ_rot as the final errors fall.
     pub sigma_schedule: SigmaSchedule,
 }
@@ -204,6 +212,8 @@ impl Default for RewardConfig {
             stance_height_tolerance: 0.03,
             stance_samples: 200_000,
             stance_count: 256,
+            calf_clearance_weight: 0.0,
+            calf_clearance_height: 0.05,
             sigma_schedule: SigmaSchedule::default(),
         }
     }
@@ -234,6 +244,7 @@ impl RewardConfig {
             ("stance_scale", self.stance_scale),
             ("stance_rotation_tolerance", self.stance_rotation_tolerance),
             ("stance_height_tolerance", self.stance_height_tolerance),
+            ("calf_clearance_height", self.calf_clearance_height),
         ];
         check_bounded_below("reward", &positive, 0.0, false)?;
         let weights = [
@@ -247,6 +258,7 @@ impl RewardConfig {
             ("orientation_weight", self.orientation_weight),
             ("heading_weight", self.heading_weight),
             ("stance_weight", self.stance_weight),
+            ("calf_clearance_weight", self.calf_clearance_weight),
             ("stance_yaw_length", self.stance_yaw_length),
             ("base_radius", self.base_radius),
             ("gate_steepness", self.gate_steepness),
@@ -355,6 +367,18 @@ pub fn stance_reward(d_stance: f32, scale: f32) -> f32 {
     (-d_stance / scale).exp()
 }
 
+/// The calf-clearance term (before its weight): the mean over the calves of
+/// min(1, max(0, c/height)), `clearances` in m ([`crate::world::World::calf_clearances`])
+/// and `height` in m. Bounded in 0..=1, as every term is non-negative, so that a calf
+/// driven into the terrain costs its share and no more.
+pub fn calf_clearance_reward(clearances: &[f32], height: f32) -> f32 {
+    let shares: f32 = clearances
+        .iter()
+        .map(|c| (c / height).clamp(0.0, 1.0))
+        .sum();
+    shares / clearances.len() as f32
+}
+
 /// Mechanical power Σ|q̇ᵢ·τᵢ| over a group of joints, W.
 pub fn joint_power(qd: &[f32], tau: &[f32]) -> f32 {
     qd.iter().zip(tau).map(|(v, t)| (v * t).abs()).sum()
@@ -377,7 +401,7 @@ pub fn action_rate_reward(action: &[f32], previous: &[f32], scale: f32) -> f32 {
 }
 
 /// Names of the reward terms, in the order of [`RewardTerms::as_array`].
-pub const REWARD_TERMS: [&str; 10] = [
+pub const REWARD_TERMS: [&str; 11] = [
     "pose",
     "power_legs",
     "power_arm",
@@ -388,6 +412,7 @@ pub const REWARD_TERMS: [&str; 10] = [
     "orientation",
     "heading",
     "stance",
+    "calf_clearance",
 ];
 
 /// One step's weighted reward terms; their sum is the step reward.
@@ -413,6 +438,8 @@ pub struct RewardTerms {
     pub heading: f32,
     /// Weighted additive stance term.
     pub stance: f32,
+    /// Weighted additive calf-clearance term.
+    pub calf_clearance: f32,
 }
 
 impl RewardTerms {
@@ -429,6 +456,7 @@ impl RewardTerms {
             self.orientation,
             self.heading,
             self.stance,
+            self.calf_clearance,
         ]
     }
 
