@@ -516,11 +516,11 @@ fn calf_clearances_match_parry_distances_over_flat_ground() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     // The flat terrain as a slab whose top is the terrain's height: parry's distance
     // from each calf's cylinders to it is the clearance, found by GJK, not by our formula
-    // (to within GJK's tolerance: it stops up to 0.4 mm over the exact distance here).
+    // (to within GJK's tolerance: the largest gap, printed at the end, is 0.4 mm here).
     let top = world.ground().height_at(0.0, 0.0);
     let slab = Cuboid::new(Vector::new(50.0, 50.0, 1.0));
     let slab_pose = Pose::from_translation(Vector::new(0.0, 0.0, top - 1.0));
-    let mut compared = 0;
+    let (mut compared, mut largest_gap) = (0, 0.0f32);
     for _ in 0..40 {
         let mut s = random_state(&mut world, &mut rng);
         s.base_position.z = top + rng.random_range(0.2..0.5);
@@ -545,10 +545,12 @@ fn calf_clearances_match_parry_distances_over_flat_ground() {
                     ours[leg]
                 );
                 compared += 1;
+                largest_gap = largest_gap.max((ours[leg] - gjk).abs());
             } else {
                 assert!(ours[leg] < 1e-3, "leg {leg} touches: ours {}", ours[leg]);
             }
         }
     }
     assert!(compared > 100, "only {compared} calves clear of the ground");
+    println!("{compared} calves compared, largest |ours - GJK| {largest_gap} m");
 }
