@@ -496,6 +496,8 @@ impl World {
             .shape()
             .as_cylinder()
             .expect("calf_cylinders holds cylinders only");
+        // From the body's pose, not `collider.position()`: Rapier places colliders only
+        // in a step, so after a reset theirs are the template's until the next one.
         let body = collider.parent().expect("a calf cylinder is on its link");
         let local = collider.position_wrt_parent().copied().unwrap_or_default();
         let pose = *self.state.bodies[body].position() * local;

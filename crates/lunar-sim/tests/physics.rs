@@ -516,7 +516,7 @@ fn calf_clearances_match_parry_distances_over_flat_ground() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     // The flat terrain as a slab whose top is the terrain's height: parry's distance
     // from each calf's cylinders to it is the clearance, found by GJK, not by our formula
-    // (to within GJK's tolerance: the largest gap, printed at the end, is 0.4 mm here).
+    // (to within GJK's tolerance: the largest gap, printed at the end, is 0.6 mm here).
     let top = world.ground().height_at(0.0, 0.0);
     let slab = Cuboid::new(Vector::new(50.0, 50.0, 1.0));
     let slab_pose = Pose::from_translation(Vector::new(0.0, 0.0, top - 1.0));
@@ -525,15 +525,17 @@ fn calf_clearances_match_parry_distances_over_flat_ground() {
         let mut s = random_state(&mut world, &mut rng);
         s.base_position.z = top + rng.random_range(0.2..0.5);
         world.reset(&s);
+        // One step, after which Rapier has placed the colliders itself: the cylinders' poses
+        // below are its own, not composed the way calf_clearances composes them.
+        world.step();
         let ours = world.calf_clearances();
         for (leg, handles) in t.model.calf_cylinders.iter().enumerate() {
             let gjk = handles
                 .iter()
                 .map(|h| {
                     let collider = &world.physics().colliders[*h];
-                    let body = &world.physics().bodies[collider.parent().unwrap()];
-                    let pose = *body.position() * *collider.position_wrt_parent().unwrap();
-                    rapier3d::parry::query::distance(&pose, collider.shape(), &slab_pose, &slab)
+                    let pose = collider.position();
+                    rapier3d::parry::query::distance(pose, collider.shape(), &slab_pose, &slab)
                         .unwrap()
                         .distance
                 })

@@ -110,8 +110,9 @@ pub struct RewardConfig {
     pub stance_count: usize,
     /// Weight of the additive calf-clearance term, the mean over the calves of
     /// min(1, max(0, c/calf_clearance_height)), c a calf's clearance over the terrain, m
-    /// ([`crate::world::World::calf_clearances`]; 0 = off, the paper's set of terms). Why: a calf on the terrain ends most of the episodes that end early, and
-    /// CaT's contact constraint only sees it once it touches (TRAINING_LOG §38); this pays,
+    /// ([`crate::world::World::calf_clearances`]; 0 = off, the paper's set of terms).
+    /// Why: a calf on the terrain ends most of the episodes that end early, and CaT's
+    /// contact constraint only sees it once it touches (TRAINING_LOG §38); this pays,
     /// before that, for keeping the shins clear.
     pub calf_clearance_weight: f32,
     /// Clearance at and above which a calf earns its whole share of the term, m.
