@@ -11,11 +11,14 @@
 //! far goals priced (`arm-servo-pf-mirror-orient2-10800-engage/`, §37), and trained on with
 //! that price for 500 and 700 iterations (`arm-servo-pf-mirror-engage-11300/` and
 //! `arm-servo-pf-mirror-engage-11500/`, §37), and for 100 more, the closest in position
-//! (`arm-servo-pf-mirror-engage-11600/`, §38). The full evaluations stay out of CI.
+//! (`arm-servo-pf-mirror-engage-11600/`, §38), and that checkpoint with its EE servo
+//! weighing the orientation near the goal, the closest in orientation
+//! (`arm-servo-pf-mirror-engage-11600-tw/`, §40). The full evaluations stay out of CI.
 
 use std::path::{Path, PathBuf};
 
 use lunar_cat::eval::{run_eval, EvalOptions, EvalReport};
+use lunar_cat::policy_file::load_lunar_policy;
 
 fn model_dir(relative: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)
@@ -95,6 +98,18 @@ fn trained_700_iterations_with_the_price_model_reproduces_its_report() {
 #[test]
 fn closest_in_position_model_reproduces_its_report() {
     let dir = "models/experiments/arm-servo-pf-mirror-engage-11600";
+    mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
+}
+
+#[test]
+fn closest_in_orientation_model_reproduces_its_report() {
+    let dir = "models/experiments/arm-servo-pf-mirror-engage-11600-tw";
+    let (_, task) = load_lunar_policy(&model_dir(dir).join("checkpoint.safetensors"), 1)
+        .expect("the committed checkpoint loads");
+    assert_eq!(
+        task.arm_twist_orientation_weight, 0.2,
+        "the EE servo weighs a radian as 0.2 m"
+    );
     mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
 }
 
