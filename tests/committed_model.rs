@@ -12,8 +12,7 @@
 //! that price for 500 and 700 iterations (`arm-servo-pf-mirror-engage-11300/` and
 //! `arm-servo-pf-mirror-engage-11500/`, §37), and for 100 more, the closest in position
 //! (`arm-servo-pf-mirror-engage-11600/`, §38), and that checkpoint with its EE servo
-//! weighing the orientation near the goal, the closest in orientation
-//! (`arm-servo-pf-mirror-engage-11600-tw/`, §40). The full evaluations stay out of CI.
+//! weighing the orientation near the goal (`arm-servo-pf-mirror-engage-11600-tw/`, §40). The full evaluations stay out of CI.
 
 use std::path::{Path, PathBuf};
 
@@ -102,7 +101,7 @@ fn closest_in_position_model_reproduces_its_report() {
 }
 
 #[test]
-fn closest_in_orientation_model_reproduces_its_report() {
+fn orientation_weighed_servo_model_reproduces_its_report() {
     let dir = "models/experiments/arm-servo-pf-mirror-engage-11600-tw";
     let (_, task) = load_lunar_policy(&model_dir(dir).join("checkpoint.safetensors"), 1)
         .expect("the committed checkpoint loads");
