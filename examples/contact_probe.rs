@@ -32,6 +32,8 @@ use lunar_sim::env::EnvPool;
 use lunar_sim::task::{roll_pitch, Env};
 
 const ENVS: usize = 256;
+/// Legs FL, FR, RL, RR, for slicing the knee columns.
+const LEGS: [usize; 4] = [0, 1, 2, 3];
 /// The base-tilt constraint's limit, rad (SPEC §5).
 const TILT_LIMIT: f32 = 0.3;
 /// Roll and pitch, rad, within which the base counts as level for the onset table.
@@ -232,14 +234,14 @@ fn main() {
         ["FL", "FR", "RL", "RR"]
             .iter()
             .position(|p| name.starts_with(p) && name.ends_with("calf"))
-            .map_or(vec![2, 3], |leg| vec![leg])
+            .map_or(&LEGS[2..], |leg| &LEGS[leg..=leg])
     };
     println!("{header}");
     for (name, mean) in &by_link {
-        println!("{}", mean.row(name, &leg_of(name)));
+        println!("{}", mean.row(name, leg_of(name)));
     }
-    println!("{}", every_step.row("every step (rear knees)", &[2, 3]));
-    println!("{}", every_step.row("every step (front knees)", &[0, 1]));
+    println!("{}", every_step.row("every step (rear knees)", &LEGS[2..]));
+    println!("{}", every_step.row("every step (front knees)", &LEGS[..2]));
     println!();
     println!(
         "the contacts made tilted past {TILT_LIMIT} rad: the state at the roll's onset, the last step within {ONSET_TILT} rad of level (s: to the contact)"
@@ -247,6 +249,6 @@ fn main() {
     println!("{rolled_right} of the {tilted_contacts} rolled right (roll > 0)");
     println!("{header}");
     for (name, mean) in &onset_by_link {
-        println!("{}", mean.row(name, &leg_of(name)));
+        println!("{}", mean.row(name, leg_of(name)));
     }
 }

@@ -12,7 +12,8 @@
 //! that price for 500 and 700 iterations (`arm-servo-pf-mirror-engage-11300/` and
 //! `arm-servo-pf-mirror-engage-11500/`, §37), and for 100 more, the closest in position
 //! (`arm-servo-pf-mirror-engage-11600/`, §38), and that checkpoint with its EE servo
-//! weighing the orientation near the goal (`arm-servo-pf-mirror-engage-11600-tw/`, §40). The full evaluations stay out of CI.
+//! weighing the orientation near the goal (`arm-servo-pf-mirror-engage-11600-tw/`, §40).
+//! The full evaluations stay out of CI.
 
 use std::path::{Path, PathBuf};
 
