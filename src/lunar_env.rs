@@ -80,6 +80,13 @@ impl VecEnv for LunarVecEnv {
         self.finished.clear();
     }
 
+    /// [`EnvPool::stagger_episodes`]; the metrics of [`VecEnv::episode_info`] leave the
+    /// cut episodes out.
+    fn stagger_episodes(&mut self, seed: u64) -> Result<(), String> {
+        self.pool.stagger_episodes(seed);
+        Ok(())
+    }
+
     /// `[σ_pos, σ_rot, radius, average e_pos², average e_rot, episodes averaged]`,
     /// the averages NaN before the first episode.
     fn curriculum_state(&self) -> Vec<f32> {
@@ -120,8 +127,15 @@ impl VecEnv for LunarVecEnv {
         if let Err(e) = self.pool.step(actions) {
             panic!("lunar env pool: {e}");
         }
-        self.finished
-            .extend(self.pool.finished().iter().flatten().copied());
+        // Fragments of staggered episodes would bias the means towards early endings.
+        self.finished.extend(
+            self.pool
+                .finished()
+                .iter()
+                .flatten()
+                .filter(|e| e.clock_start == 0)
+                .copied(),
+        );
         StepView {
             obs: self.pool.observations(),
             rewards: self.pool.rewards(),

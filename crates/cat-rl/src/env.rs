@@ -83,6 +83,14 @@ pub trait VecEnv {
     fn constraints(&self) -> &[ConstraintSpec];
     /// Resets every environment deterministically from `seed`.
     fn reset(&mut self, seed: u64);
+    /// Moves each env's clock on to a random point of its current episode, drawn from
+    /// `seed`, so that episodes started together end apart (rsl_rl's
+    /// `init_at_random_ep_len`); the runner calls it when
+    /// [`crate::TrainConfig::stagger_episodes`] asks. Errors by default: an env that
+    /// cannot.
+    fn stagger_episodes(&mut self, _seed: u64) -> Result<(), String> {
+        Err("this environment cannot stagger its episodes".into())
+    }
     /// Current observations, `N×D` (after `reset` or the last `step`).
     fn observations(&self) -> &[f32];
     /// Applies `actions` (`N×A`, unclipped policy samples) and advances every env one policy step.

@@ -72,6 +72,15 @@ pub struct TrainConfig {
     pub ppo: PpoConfig,
     /// CaT settings.
     pub cat: CatConfig,
+    /// Whether the env's episodes start staggered ([`VecEnv::stagger_episodes`]) whenever the
+    /// runner resets the env: at the start, and on a resume that cannot restore the env's
+    /// state. Off by default, so that the committed runs reproduce. Why: the envs reset
+    /// together end their episodes together, and go on in waves for hundreds of iterations;
+    /// meanwhile each update sees one part of the episode (the walk, or the stand at the
+    /// target). Measured on the lunar task: 123 of 128 episodes ended in one iteration five
+    /// iterations into a resume (models/TRAINING_LOG.md, section 40). The cut first
+    /// episodes count in the runner's episode return and length.
+    pub stagger_episodes: bool,
     /// Write a checkpoint every this many iterations in [`Runner::train`] (0 = only at the end).
     pub checkpoint_every: usize,
     /// Where [`Runner::train`] writes its checkpoint (`None` = never).
@@ -117,6 +126,7 @@ impl Default for TrainConfig {
             obs_clip: 5.0,
             ppo: PpoConfig::default(),
             cat: CatConfig::default(),
+            stagger_episodes: false,
             checkpoint_every: 100,
             checkpoint_path: None,
         }
@@ -359,6 +369,10 @@ impl<E: VecEnv> Runner<E> {
         let ac = ActorCritic::<f32>::new(net, &mut rng);
         let env_seed = rng.next_u64();
         env.reset(env_seed);
+        if cfg.stagger_episodes {
+            env.stagger_episodes(rng.next_u64())
+                .map_err(|e| RunnerError::Config(format!("stagger_episodes: {e}")))?;
+        }
         let mut ppo = Ppo::new(cfg.ppo.clone(), &ac, b);
         let mut storage = RolloutStorage::new(cfg.num_steps_per_env, n, d, a);
         let symmetry = cfg.ppo.symmetry_coef;
@@ -783,7 +797,9 @@ impl<E: VecEnv> Runner<E> {
         let lr = st.get_f64("optim.learning_rate", Some(&[1])).map_err(ctx)?[0];
         let k = specs.len();
         let cmax = st.get_f32("cat.running_max", Some(&[k])).map_err(ctx)?;
-        let (er, el) = if same_envs {
+        let restored = same_envs && st.get_u8("env.state").is_ok();
+        // The running sums belong to the episodes that the saved env state continues.
+        let (er, el) = if restored {
             (
                 st.get_f64("runner.episode_return", Some(&[n]))
                     .map_err(ctx)?,
@@ -818,7 +834,7 @@ impl<E: VecEnv> Runner<E> {
         rng.set_stream(u64::from_le_bytes(rng_bytes[32..40].try_into().unwrap()));
         rng.set_word_pos(u128::from_le_bytes(rng_bytes[40..56].try_into().unwrap()));
         match st.get_u8("env.state") {
-            Ok(s) if same_envs => self.env.load_state(s).map_err(RunnerError::Mismatch)?,
+            Ok(s) if restored => self.env.load_state(s).map_err(RunnerError::Mismatch)?,
             _ => self.env.reset(rng.next_u64()),
         }
         // Checkpoints written before the curricula were stored start them again.
@@ -826,6 +842,12 @@ impl<E: VecEnv> Runner<E> {
             self.env
                 .set_curriculum_state(&c)
                 .map_err(RunnerError::Mismatch)?;
+        }
+        // After the curriculum, whose restore may start the episodes again.
+        if !restored && self.cfg.stagger_episodes {
+            self.env
+                .stagger_episodes(rng.next_u64())
+                .map_err(|e| RunnerError::Config(format!("stagger_episodes: {e}")))?;
         }
         self.ac = ac;
         self.norm = norm;

@@ -109,6 +109,14 @@ impl VecEnv for PointMass {
     fn observations(&self) -> &[f32] {
         &self.obs
     }
+    /// Each env's step counter drawn uniform in `[0, POINT_MASS_EPISODE)`.
+    fn stagger_episodes(&mut self, seed: u64) -> Result<(), String> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for t in &mut self.t {
+            *t = rng.random_range(0..POINT_MASS_EPISODE);
+        }
+        Ok(())
+    }
     fn mirror(&self) -> Option<EnvMirror> {
         self.has_mirror.then(|| EnvMirror {
             // [g − p, p]: both y components negate; so does the commanded vy.

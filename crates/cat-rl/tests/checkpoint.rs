@@ -154,6 +154,53 @@ fn a_resume_may_change_the_number_of_envs() {
 }
 
 #[test]
+fn stagger_episodes_spreads_the_endings_of_episodes_the_runner_starts_together() {
+    // 32-step episodes, 16-step iterations. Started together, no episode ends in the first
+    // iteration and every one ends in the second; staggered (clocks uniform below 32), about
+    // half end in each.
+    let staggered = |seed| TrainConfig {
+        stagger_episodes: true,
+        ..cfg(seed)
+    };
+    let endings = |r: &mut Runner<PointMass>| -> Vec<usize> {
+        (0..2)
+            .map(|_| r.step_iteration().unwrap().episodes)
+            .collect()
+    };
+    let mut together = Runner::new(PointMass::new(64, true), cfg(7)).unwrap();
+    assert_eq!(endings(&mut together), [0, 64]);
+    let mut apart = Runner::new(PointMass::new(64, true), staggered(7)).unwrap();
+    let e = endings(&mut apart);
+    assert!(e.iter().all(|k| (20..=44).contains(k)), "{e:?} of 64");
+
+    // A resume that resets the envs (another number of them) staggers them again…
+    let dir = tmpdir("stagger");
+    let ck = dir.join("ck.safetensors");
+    together.save_checkpoint(&ck).unwrap();
+    let mut reset = Runner::new(PointMass::new(32, true), cfg(8)).unwrap();
+    reset.load_checkpoint(&ck).unwrap();
+    assert_eq!(
+        reset.step_iteration().unwrap().episodes,
+        0,
+        "started together"
+    );
+    let mut reset = Runner::new(PointMass::new(32, true), staggered(8)).unwrap();
+    reset.load_checkpoint(&ck).unwrap();
+    let k = reset.step_iteration().unwrap().episodes;
+    assert!((8..=24).contains(&k), "{k} of 32");
+    // …and one that restores them continues them as they were.
+    let mut restored = Runner::new(PointMass::new(64, true), staggered(8)).unwrap();
+    restored.load_checkpoint(&ck).unwrap();
+    let mut plain = Runner::new(PointMass::new(64, true), cfg(8)).unwrap();
+    plain.load_checkpoint(&ck).unwrap();
+    assert_eq!(
+        strip(restored.step_iteration().unwrap()),
+        strip(plain.step_iteration().unwrap())
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn a_resume_may_change_p_max_but_not_what_is_constrained() {
     let dir = tmpdir("pmax");
     let ck = dir.join("ck.safetensors");

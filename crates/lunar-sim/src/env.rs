@@ -180,7 +180,13 @@ impl EnvPool {
             return;
         }
         let a = schedule.smoothing;
-        for info in self.finished.iter().flatten() {
+        // A fragment of an episode (stagger_episodes) says little of how the policy ends.
+        for info in self
+            .finished
+            .iter()
+            .flatten()
+            .filter(|e| e.clock_start == 0)
+        {
             let e = [
                 info.final_position_error * info.final_position_error,
                 info.final_orientation_error,
@@ -221,6 +227,22 @@ impl EnvPool {
                 .expect("the pool is the only owner of its shared task facts");
             shared.config.reward.sigma_pos = sigma_pos;
             shared.config.reward.sigma_rot = sigma_rot;
+        }
+    }
+
+    /// Moves each env's clock on to a random policy step of its current episode, uniform
+    /// below the time limit and drawn from `seed` (the envs' own streams are untouched),
+    /// so that episodes started together end apart; the observations do not change. Why:
+    /// a pool reset starts every episode at once, and they then end in waves, so that each
+    /// update sees one part of the episode (models/TRAINING_LOG.md, section 40). The cut
+    /// episodes are marked ([`EpisodeInfo::clock_start`]) and the σ schedule skips them.
+    pub fn stagger_episodes(&mut self, seed: u64) {
+        let shared = &*self.shared;
+        let limit = shared.config.episode_steps();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for env in &mut self.envs {
+            env.start_clock_at(rng.random_range(0..limit), shared)
+                .expect("drawn below the time limit");
         }
     }
 

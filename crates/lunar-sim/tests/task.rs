@@ -13,7 +13,9 @@ use lunar_sim::task::reward::{
     joint_power, orientation_reward, pose_reward, position_reward, power_reward, task_reward,
     GateForm, RewardConfig, SigmaSchedule,
 };
-use lunar_sim::task::{wrap_angle, TaskConfig, ACTION_DIM, EE_ERROR_LAYOUT, OBS_DIM, OBS_LAYOUT};
+use lunar_sim::task::{
+    wrap_angle, EpisodeInfo, TaskConfig, ACTION_DIM, EE_ERROR_LAYOUT, OBS_DIM, OBS_LAYOUT,
+};
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
 use rand::{Rng, SeedableRng};
 use rapier3d::prelude::*;
@@ -1106,6 +1108,80 @@ fn curricula_wait_for_enough_episodes_and_their_state_round_trips() {
     };
     let err = fresh.set_curriculum_state(&too_far).unwrap_err();
     assert!(err.contains("radius at most 1.2"), "{err}");
+}
+
+#[test]
+fn staggered_episodes_end_apart_and_the_sigma_schedule_skips_them() {
+    // 10-step episodes; standing still on flat ground, every episode runs to its time limit.
+    let cfg = scheduled_task(vec![[100.0, 0.3]], vec![[10.0, 0.2]]);
+    let n = 8;
+    let zeros = vec![0.0; n * ACTION_DIM];
+    // The step (1-based) at which each env first ends, and what it reports.
+    let first_endings = |pool: &mut EnvPool| {
+        let mut ended: Vec<Option<(usize, EpisodeInfo)>> = vec![None; n];
+        for k in 1..=10 {
+            pool.step(&zeros).unwrap();
+            for (e, info) in pool.finished().iter().enumerate() {
+                if let (None, Some(info)) = (ended[e], info) {
+                    ended[e] = Some((k, *info));
+                }
+            }
+        }
+        ended
+            .into_iter()
+            .map(|e| e.expect("ended within 10 steps"))
+            .collect::<Vec<_>>()
+    };
+    let mut together = EnvPool::new(cfg.clone(), n, 1).unwrap();
+    assert!(first_endings(&mut together).iter().all(|(k, _)| *k == 10));
+
+    let mut staggered = EnvPool::new(cfg.clone(), n, 1).unwrap();
+    staggered.stagger_episodes(3);
+    let starts: Vec<usize> = staggered
+        .envs()
+        .iter()
+        .map(|e| e.episode().clock_start)
+        .collect();
+    let endings = first_endings(&mut staggered);
+    for (e, (k, info)) in endings.iter().enumerate() {
+        assert!(info.truncated && !info.terminated, "env {e}");
+        assert_eq!(
+            *k,
+            10 - starts[e],
+            "env {e} ends its clock's remaining steps in"
+        );
+        assert_eq!(info.clock_start, starts[e]);
+        assert_eq!(info.length, 10 - starts[e], "the steps it took");
+    }
+    let mut distinct: Vec<usize> = endings.iter().map(|(k, _)| *k).collect();
+    distinct.sort();
+    distinct.dedup();
+    assert!(distinct.len() >= 4, "8 envs end at {distinct:?}");
+    // Only the first episodes the draw left whole reach the σ schedule's average.
+    let whole = starts.iter().filter(|&&k| k == 0).count();
+    assert!(whole < n / 2, "{starts:?}");
+    assert_eq!(staggered.curriculum_state().error_count, whole);
+    // By step 20 every env has run one whole episode (those drawn at 0, two); they count.
+    for _ in 0..10 {
+        staggered.step(&zeros).unwrap();
+    }
+    assert_eq!(staggered.curriculum_state().error_count, n + whole);
+    assert!(staggered
+        .envs()
+        .iter()
+        .all(|e| e.episode().clock_start == 0));
+    // The same seed staggers the same way; the clock must start below the limit.
+    let mut again = EnvPool::new(cfg, n, 1).unwrap();
+    again.stagger_episodes(3);
+    let again_starts: Vec<usize> = again
+        .envs()
+        .iter()
+        .map(|e| e.episode().clock_start)
+        .collect();
+    assert_eq!(again_starts, starts);
+    let (shared, envs) = again.shared_and_envs_mut();
+    let err = envs[0].start_clock_at(10, shared).unwrap_err();
+    assert!(err.contains("below the time limit of 10"), "{err}");
 }
 
 #[test]

@@ -594,6 +594,11 @@ impl TaskConfig {
 pub struct EpisodeInfo {
     /// Policy steps taken.
     pub length: usize,
+    /// The policy step the episode's clock started at: 0, or more for an episode whose
+    /// clock [`Env::start_clock_at`] moved on, which is cut short by as many steps. Why:
+    /// such an episode is a fragment, and the σ schedule and the training metrics leave
+    /// it out.
+    pub clock_start: usize,
     /// Sum of each reward term, in [`reward::REWARD_TERMS`] order.
     pub reward_sums: [f32; REWARD_TERMS.len()],
     /// Steps with each constraint violated (c > 0).
@@ -932,6 +937,23 @@ impl Env {
         &self.episode
     }
 
+    /// Moves the current episode's clock on to policy step `step`, so that the time limit
+    /// ends it `step` steps early; to be called right after a reset. Why: episodes that
+    /// start together end together and stay in phase, and each update then sees one part
+    /// of the episode (models/TRAINING_LOG.md, section 40). Errors if `step` is not below
+    /// the time limit, [`TaskConfig::episode_steps`].
+    pub fn start_clock_at(&mut self, step: usize, shared: &TaskShared) -> Result<(), String> {
+        let limit = shared.config.episode_steps();
+        if step >= limit {
+            return Err(format!(
+                "clock start {step} must be below the time limit of {limit} policy steps"
+            ));
+        }
+        self.step = step;
+        self.episode.clock_start = step;
+        Ok(())
+    }
+
     /// New episode: a random tile and heading, domain randomisation, a new target.
     pub fn reset(&mut self, shared: &TaskShared) {
         let cfg = &shared.config;
@@ -1263,7 +1285,7 @@ impl Env {
         let truncated = !terminated && self.step >= cfg.episode_steps();
 
         let e = &mut self.episode;
-        e.length = self.step;
+        e.length = self.step - e.clock_start;
         for (sum, t) in e.reward_sums.iter_mut().zip(terms.as_array()) {
             *sum += t;
         }
