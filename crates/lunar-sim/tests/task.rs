@@ -1132,16 +1132,18 @@ fn staggered_episodes_end_apart_and_the_sigma_schedule_skips_them() {
             .map(|e| e.expect("ended within 10 steps"))
             .collect::<Vec<_>>()
     };
+    let clock_starts = |pool: &EnvPool| -> Vec<usize> {
+        pool.envs()
+            .iter()
+            .map(|e| e.episode().clock_start)
+            .collect()
+    };
     let mut together = EnvPool::new(cfg.clone(), n, 1).unwrap();
     assert!(first_endings(&mut together).iter().all(|(k, _)| *k == 10));
 
     let mut staggered = EnvPool::new(cfg.clone(), n, 1).unwrap();
     staggered.stagger_episodes(3);
-    let starts: Vec<usize> = staggered
-        .envs()
-        .iter()
-        .map(|e| e.episode().clock_start)
-        .collect();
+    let starts = clock_starts(&staggered);
     let endings = first_endings(&mut staggered);
     for (e, (k, info)) in endings.iter().enumerate() {
         assert!(info.truncated && !info.terminated, "env {e}");
@@ -1173,12 +1175,7 @@ fn staggered_episodes_end_apart_and_the_sigma_schedule_skips_them() {
     // The same seed staggers the same way; the clock must start below the limit.
     let mut again = EnvPool::new(cfg, n, 1).unwrap();
     again.stagger_episodes(3);
-    let again_starts: Vec<usize> = again
-        .envs()
-        .iter()
-        .map(|e| e.episode().clock_start)
-        .collect();
-    assert_eq!(again_starts, starts);
+    assert_eq!(clock_starts(&again), starts);
     let (shared, envs) = again.shared_and_envs_mut();
     let err = envs[0].start_clock_at(10, shared).unwrap_err();
     assert!(err.contains("below the time limit of 10"), "{err}");
