@@ -133,8 +133,7 @@ impl VecEnv for LunarVecEnv {
                 .finished()
                 .iter()
                 .flatten()
-                .filter(|e| e.clock_start == 0)
-                .copied(),
+                .filter(|e| e.is_whole()),
         );
         StepView {
             obs: self.pool.observations(),

@@ -268,6 +268,13 @@ pub struct Runner<E: VecEnv> {
     file_metadata: BTreeMap<String, String>,
 }
 
+/// Staggers the env's episodes ([`TrainConfig::stagger_episodes`]) with a seed drawn from
+/// the runner's stream; an env that cannot is a config error.
+fn stagger<E: VecEnv>(env: &mut E, rng: &mut ChaCha8Rng) -> Result<(), RunnerError> {
+    env.stagger_episodes(rng.next_u64())
+        .map_err(|e| RunnerError::Config(format!("stagger_episodes: {e}")))
+}
+
 impl<E: VecEnv> Runner<E> {
     /// Builds networks and buffers for `env`, seeds everything from `cfg.seed` and resets the env.
     pub fn new(mut env: E, cfg: TrainConfig) -> Result<Self, RunnerError> {
@@ -370,8 +377,7 @@ impl<E: VecEnv> Runner<E> {
         let env_seed = rng.next_u64();
         env.reset(env_seed);
         if cfg.stagger_episodes {
-            env.stagger_episodes(rng.next_u64())
-                .map_err(|e| RunnerError::Config(format!("stagger_episodes: {e}")))?;
+            stagger(&mut env, &mut rng)?;
         }
         let mut ppo = Ppo::new(cfg.ppo.clone(), &ac, b);
         let mut storage = RolloutStorage::new(cfg.num_steps_per_env, n, d, a);
@@ -845,9 +851,7 @@ impl<E: VecEnv> Runner<E> {
         }
         // After the curriculum, whose restore may start the episodes again.
         if !restored && self.cfg.stagger_episodes {
-            self.env
-                .stagger_episodes(rng.next_u64())
-                .map_err(|e| RunnerError::Config(format!("stagger_episodes: {e}")))?;
+            stagger(&mut self.env, &mut rng)?;
         }
         self.ac = ac;
         self.norm = norm;

@@ -5,7 +5,7 @@
 use cat_rl::toy::PointMass;
 use cat_rl::{IterationMetrics, Runner, RunnerError, Timing, TrainConfig};
 use policy::io::load_policy;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 fn cfg(seed: u64) -> TrainConfig {
     TrainConfig {
@@ -25,6 +25,13 @@ fn config_error(cfg: TrainConfig) -> String {
         .err()
         .expect("the runner accepted a bad config")
         .to_string()
+}
+
+/// A runner on `env` resumed from the checkpoint at `ck`.
+fn resumed(env: PointMass, cfg: TrainConfig, ck: &Path) -> Runner<PointMass> {
+    let mut r = Runner::new(env, cfg).unwrap();
+    r.load_checkpoint(ck).unwrap();
+    r
 }
 
 fn tmpdir(name: &str) -> PathBuf {
@@ -55,8 +62,7 @@ fn resume_reproduces_the_uninterrupted_run() {
     }
     b.save_checkpoint(&ck).unwrap();
     // A runner built from another seed, then restored: continues exactly like run `a`.
-    let mut c = Runner::new(PointMass::new(16, true), cfg(99)).unwrap();
-    c.load_checkpoint(&ck).unwrap();
+    let mut c = resumed(PointMass::new(16, true), cfg(99), &ck);
     assert_eq!(c.iteration(), 3);
     for m in &full[3..] {
         assert_eq!(&strip(c.step_iteration().unwrap()), m);
@@ -130,8 +136,7 @@ fn a_resume_may_change_the_number_of_envs() {
     }
     r.save_checkpoint(&ck).unwrap();
     // Twice the envs: the policy and the iteration carry over, and it trains on.
-    let mut wide = Runner::new(PointMass::new(32, true), cfg(6)).unwrap();
-    wide.load_checkpoint(&ck).unwrap();
+    let mut wide = resumed(PointMass::new(32, true), cfg(6), &ck);
     assert_eq!(wide.iteration(), 2);
     assert_eq!(wide.ac.params, r.ac.params);
     assert_eq!(wide.norm, r.norm);
@@ -144,8 +149,7 @@ fn a_resume_may_change_the_number_of_envs() {
     );
     assert!(m.mean_reward.is_finite());
     // The same envs as the checkpoint: still the exact resume (env state restored).
-    let mut same = Runner::new(PointMass::new(16, true), cfg(6)).unwrap();
-    same.load_checkpoint(&ck).unwrap();
+    let mut same = resumed(PointMass::new(16, true), cfg(6), &ck);
     assert_eq!(
         strip(same.step_iteration().unwrap()),
         strip(r.step_iteration().unwrap())
@@ -177,22 +181,18 @@ fn stagger_episodes_spreads_the_endings_of_episodes_the_runner_starts_together()
     let dir = tmpdir("stagger");
     let ck = dir.join("ck.safetensors");
     together.save_checkpoint(&ck).unwrap();
-    let mut reset = Runner::new(PointMass::new(32, true), cfg(8)).unwrap();
-    reset.load_checkpoint(&ck).unwrap();
+    let mut reset = resumed(PointMass::new(32, true), cfg(8), &ck);
     assert_eq!(
         reset.step_iteration().unwrap().episodes,
         0,
         "started together"
     );
-    let mut reset = Runner::new(PointMass::new(32, true), staggered(8)).unwrap();
-    reset.load_checkpoint(&ck).unwrap();
+    let mut reset = resumed(PointMass::new(32, true), staggered(8), &ck);
     let k = reset.step_iteration().unwrap().episodes;
     assert!((8..=24).contains(&k), "{k} of 32");
     // …and one that restores them continues them as they were.
-    let mut restored = Runner::new(PointMass::new(64, true), staggered(8)).unwrap();
-    restored.load_checkpoint(&ck).unwrap();
-    let mut plain = Runner::new(PointMass::new(64, true), cfg(8)).unwrap();
-    plain.load_checkpoint(&ck).unwrap();
+    let mut restored = resumed(PointMass::new(64, true), staggered(8), &ck);
+    let mut plain = resumed(PointMass::new(64, true), cfg(8), &ck);
     assert_eq!(
         strip(restored.step_iteration().unwrap()),
         strip(plain.step_iteration().unwrap())
@@ -220,15 +220,13 @@ fn a_resume_may_change_p_max_but_not_what_is_constrained() {
     );
     a.save_checkpoint(&ck).unwrap();
 
-    let mut b = Runner::new(PointMass::new(16, true), at(Some(0.4))).unwrap();
-    b.load_checkpoint(&ck).unwrap();
+    let mut b = resumed(PointMass::new(16, true), at(Some(0.4)), &ck);
     assert_eq!(b.iteration(), 1);
     let m = b.step_iteration().unwrap();
     assert_eq!(m.constraints[0].p_max_now, 0.4f32 as f64);
     // The new p_max is what the next checkpoint keeps.
     b.save_checkpoint(&ck).unwrap();
-    let mut c = Runner::new(PointMass::new(16, true), at(Some(0.4))).unwrap();
-    c.load_checkpoint(&ck).unwrap();
+    let mut c = resumed(PointMass::new(16, true), at(Some(0.4)), &ck);
     assert_eq!(
         c.step_iteration().unwrap().constraints[0].p_max_now,
         0.4f32 as f64
@@ -267,8 +265,7 @@ fn nan_stops_cleanly_and_keeps_the_last_good_checkpoint() {
     );
     assert!(e.to_string().contains("last checkpoint is kept"));
     assert!(r.ac.params_finite(), "the bad update was not applied");
-    let mut fresh = Runner::new(PointMass::new(16, false), cfg(5)).unwrap();
-    fresh.load_checkpoint(&ck).unwrap();
+    let fresh = resumed(PointMass::new(16, false), cfg(5), &ck);
     assert_eq!(fresh.iteration(), 3);
     assert!(fresh.ac.params_finite());
     std::fs::remove_dir_all(&dir).unwrap();

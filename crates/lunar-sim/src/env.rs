@@ -180,13 +180,7 @@ impl EnvPool {
             return;
         }
         let a = schedule.smoothing;
-        // A fragment of an episode (stagger_episodes) says little of how the policy ends.
-        for info in self
-            .finished
-            .iter()
-            .flatten()
-            .filter(|e| e.clock_start == 0)
-        {
+        for info in self.finished.iter().flatten().filter(|e| e.is_whole()) {
             let e = [
                 info.final_position_error * info.final_position_error,
                 info.final_orientation_error,

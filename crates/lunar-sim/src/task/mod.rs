@@ -629,6 +629,15 @@ pub struct EpisodeInfo {
     pub first_body_contact_link: Option<usize>,
 }
 
+impl EpisodeInfo {
+    /// Whether the episode ran from its first step: not a fragment cut by
+    /// [`Env::start_clock_at`]. Why: a fragment says little of how the policy ends, so the
+    /// σ schedule and the training metrics count only whole episodes.
+    pub fn is_whole(&self) -> bool {
+        self.clock_start == 0
+    }
+}
+
 /// Facts shared by every environment of a pool.
 pub struct TaskShared {
     /// The configuration.
