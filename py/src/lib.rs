@@ -338,7 +338,8 @@ impl VecEnv {
         self.config.episode_steps()
     }
 
-    /// The 11 constraint names, in the column order of `info["violations"]`.
+    /// The 12 constraint names (SPEC §5's 11, then `calf_clearance`), in the column order
+    /// of `info["violations"]`.
     #[getter]
     fn constraint_names(&self) -> Vec<&'static str> {
         CONSTRAINT_NAMES.to_vec()
@@ -401,7 +402,7 @@ impl VecEnv {
     /// shape (N, 18). Finished environments reset at once (their obs row is the
     /// new episode's first). Returns `(obs, reward, terminated, truncated, info)`:
     /// float32 (N, 261), float32 (N,), bool (N,), bool (N,), and
-    /// `info["violations"]` float32 (N, 11) (raw c >= 0 per constraint), plus
+    /// `info["violations"]` float32 (N, 12) (raw c >= 0 per constraint), plus
     /// `info["episode"]` (dict of (N,) arrays) and `info["_episode"]` (bool mask)
     /// when an episode ended. The GIL is released while the pool steps.
     fn step<'py>(
@@ -734,7 +735,7 @@ fn mirror_average(py: Python<'_>, policy: PathBuf, out: PathBuf) -> PyResult<Pat
 /// `EnvPool::new(config, N, seed)` and steps it with `actions[t]` for every t
 /// in a plain Rust loop (no Python in between). `actions` is float32 (T, N, 18).
 /// Returns `(obs0, obs, rewards, terminated, truncated, violations)` with shapes
-/// (N, 261), (T, N, 261), (T, N), (T, N), (T, N), (T, N, 11).
+/// (N, 261), (T, N, 261), (T, N), (T, N), (T, N), (T, N, 12).
 #[pyfunction]
 #[pyo3(signature = (actions, config=None, seed=None, preset=None))]
 fn rust_rollout<'py>(

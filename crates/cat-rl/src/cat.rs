@@ -149,7 +149,8 @@ pub struct ConstraintManager {
     specs: Vec<ConstraintSpec>,
     cfg: CatConfig,
     running_max: Vec<f32>,
-    initialized: bool,
+    /// Per constraint: whether c_max has been seeded by a first batch.
+    seeded: Vec<bool>,
     p_now: Vec<f32>,
     viol_count: Vec<u64>,
     p_sum: Vec<f64>,
@@ -177,7 +178,7 @@ impl ConstraintManager {
             specs,
             cfg,
             running_max: vec![0.0; k],
-            initialized: false,
+            seeded: vec![false; k],
             p_now,
             viol_count: vec![0; k],
             p_sum: vec![0.0; k],
@@ -194,14 +195,23 @@ impl ConstraintManager {
     pub fn running_max(&self) -> &[f32] {
         &self.running_max
     }
-    /// Whether c_max has been seeded by a first batch.
+    /// Whether every c_max has been seeded by a first batch.
     pub fn is_initialized(&self) -> bool {
-        self.initialized
+        self.seeded.iter().all(|s| *s)
     }
-    /// Restores c_max (checkpoint resume).
+    /// Restores c_max (checkpoint resume) for the first `v.len()` constraints. Those after
+    /// them start unseeded, at 0, as in a fresh run: their first batch seeds them. Why: a
+    /// resume may add constraints at the end of the list (the runner checks that the saved
+    /// list is a prefix of the env's), and the saved maxima are of the others.
     pub fn set_running_max(&mut self, v: &[f32], initialized: bool) {
-        self.running_max.copy_from_slice(v);
-        self.initialized = initialized;
+        assert!(
+            v.len() <= self.running_max.len(),
+            "more maxima than constraints"
+        );
+        self.running_max.fill(0.0);
+        self.running_max[..v.len()].copy_from_slice(v);
+        self.seeded.fill(false);
+        self.seeded[..v.len()].fill(initialized);
     }
     /// Current curriculum maxima p_max,i(t).
     pub fn p_now(&self) -> &[f32] {
@@ -232,13 +242,13 @@ impl ConstraintManager {
         assert_eq!(violations.len(), n * k, "violations must be N×K");
         for i in 0..k {
             let bmax = (0..n).map(|e| violations[e * k + i]).fold(0.0f32, f32::max);
-            self.running_max[i] = if self.initialized {
+            self.running_max[i] = if self.seeded[i] {
                 self.cfg.tau * self.running_max[i] + (1.0 - self.cfg.tau) * bmax
             } else {
                 bmax
             };
         }
-        self.initialized = true;
+        self.seeded.fill(true);
         for e in 0..n {
             let row = &violations[e * k..(e + 1) * k];
             let mut d = 0.0f32;

@@ -70,8 +70,8 @@ pub struct StepView<'a> {
 
 /// A vectorised environment pool (N envs stepped in lockstep, auto-reset).
 ///
-/// For the lunar robot: `action_dim() == 18` joint offsets, `constraints().len() == 11`, in
-/// the order of SPEC §5.
+/// For the lunar robot: `action_dim() == 18` joint offsets, `constraints().len() == 12`,
+/// SPEC §5's 11 in its order, then one of the project's own (off unless configured).
 pub trait VecEnv {
     /// Number of environments N.
     fn num_envs(&self) -> usize;

@@ -790,12 +790,23 @@ impl<E: VecEnv> Runner<E> {
         let specs: Vec<crate::env::ConstraintSpec> =
             serde_json::from_value(info["constraints"].clone())
                 .map_err(|e| RunnerError::File(FileError::Corrupt(format!("constraints: {e}"))))?;
-        // The probabilities may change on a resume (`cat.p_max`); what is constrained may not.
+        // The probabilities may change on a resume (`cat.p_max`), and constraints may be
+        // added after the saved ones (they start unseeded, `ConstraintManager::set_running_max`);
+        // what the saved ones constrain may not change.
         let kind = |c: &crate::env::ConstraintSpec| (c.name.clone(), c.hard);
-        if !specs.iter().map(kind).eq(self.cat.specs().iter().map(kind)) {
-            return Err(RunnerError::Mismatch(
-                "constraint list differs from the env's".into(),
-            ));
+        let ours = self.cat.specs();
+        if specs.len() > ours.len()
+            || !specs
+                .iter()
+                .map(kind)
+                .eq(ours.iter().take(specs.len()).map(kind))
+        {
+            return Err(RunnerError::Mismatch(format!(
+                "constraint list differs from the env's: the checkpoint's {:?} must be the first \
+                 of the env's {:?}",
+                specs.iter().map(|c| &c.name).collect::<Vec<_>>(),
+                ours.iter().map(|c| &c.name).collect::<Vec<_>>(),
+            )));
         }
         let p = ac.num_params();
         let m = st.get_f32("optim.adam_m", Some(&[p])).map_err(ctx)?;

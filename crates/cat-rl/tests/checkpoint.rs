@@ -236,6 +236,16 @@ fn a_resume_may_change_p_max_but_not_what_is_constrained() {
     let mut d = Runner::new(PointMass::new(16, false), cfg(5)).unwrap();
     let e = d.load_checkpoint(&ck).unwrap_err();
     assert!(e.to_string().contains("constraint list differs"), "{e}");
+
+    // The other way, a constraint added after the saved ones (none here), is a resume: the
+    // speed constraint's maximum starts unseeded and its first batch seeds it.
+    let unconstrained = dir.join("unconstrained.safetensors");
+    d.step_iteration().unwrap();
+    d.save_checkpoint(&unconstrained).unwrap();
+    let mut f = resumed(PointMass::new(16, true), at(None), &unconstrained);
+    assert_eq!(f.iteration(), 1);
+    let m = f.step_iteration().unwrap();
+    assert!(m.constraints[0].running_max > 0.0, "{m:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

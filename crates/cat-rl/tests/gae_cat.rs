@@ -89,6 +89,31 @@ fn cat_manager_hand_values_with_running_max() {
 }
 
 #[test]
+fn restored_maxima_cover_the_saved_constraints_and_the_added_ones_are_seeded_by_their_first_batch()
+{
+    let mut m = ConstraintManager::new(specs(), CatConfig::default());
+    m.set_progress(0, 100);
+    // A checkpoint that knew only "a", with c_max 2.0.
+    m.set_running_max(&[2.0], true);
+    assert!(
+        !m.is_initialized(),
+        "the added constraint is not seeded yet"
+    );
+    close(m.running_max(), &[2.0, 0.0]);
+    let mut delta = [0.0f32; 2];
+    // "a" goes on from 2.0: 0.95·2 + 0.05·1 = 1.95; "h" is seeded with the batch's 0.3, as
+    // in a fresh run's first batch, not 0.05·0.3 from a maximum of 0.
+    m.compute(&[1.0, 0.3, 0.5, 0.0], &mut delta);
+    close(m.running_max(), &[1.95, 0.3]);
+    close(&delta, &[1.0, 0.1 * 0.5 / 1.95]);
+    assert!(m.is_initialized());
+    // Restoring every constraint's maximum leaves none to seed.
+    m.set_running_max(&[2.0, 1.0], true);
+    m.compute(&[0.0, 0.5, 0.0, 0.0], &mut delta);
+    close(m.running_max(), &[1.9, 0.975]);
+}
+
+#[test]
 fn cat_disabled_keeps_only_hard_terminations() {
     let cfg = CatConfig {
         enabled: false,

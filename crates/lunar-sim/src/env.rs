@@ -316,7 +316,7 @@ impl EnvPool {
         &self.rewards
     }
 
-    /// Raw constraint violations of the last step, N × 11 (see `CONSTRAINT_NAMES`).
+    /// Raw constraint violations of the last step, N × `NUM_CONSTRAINTS` (see `CONSTRAINT_NAMES`).
     pub fn violations(&self) -> &[f32] {
         &self.violations
     }

@@ -6,7 +6,8 @@ use lunar_sim::config::NUM_JOINTS;
 use lunar_sim::env::EnvPool;
 use lunar_sim::task::command::{rotation_angle, RangeCurriculum};
 use lunar_sim::task::constraint::{
-    violations, ConstraintConfig, ConstraintInputs, JointLimits, CONSTRAINT_NAMES, NUM_CONSTRAINTS,
+    violations, ConstraintConfig, ConstraintInputs, JointLimits, CONSTRAINT_NAMES,
+    EXTRA_CONSTRAINTS, NUM_CONSTRAINTS,
 };
 use lunar_sim::task::reward::{
     action_rate_reward, approach_reward, base_gate, calf_clearance_reward, heading_reward,
@@ -454,13 +455,17 @@ fn nominal() -> ConstraintInputs {
         height: 0.3,
         foot_forces: [7.0; 4],
         peak_foot_force: 7.0,
+        calf_clearance: 0.05,
         ..ConstraintInputs::default()
     }
 }
 
 #[test]
 fn each_constraint_is_zero_when_satisfied_and_measures_its_excess() {
-    let cfg = ConstraintConfig::default();
+    let cfg = ConstraintConfig {
+        min_calf_clearance: 0.02,
+        ..ConstraintConfig::default()
+    };
     let w = 28.0; // weight, N
     assert_eq!(
         violations(&nominal(), &limits(), &cfg, w),
@@ -506,6 +511,9 @@ fn each_constraint_is_zero_when_satisfied_and_measures_its_excess() {
     let mut s = nominal();
     s.peak_foot_force = 12.0 * w; // limit 10 m·g
     cases.push(("foot_impact", s, 2.0 * w));
+    let mut s = nominal();
+    s.calf_clearance = 0.005; // a calf 5 mm over the terrain, 15 mm under the limit
+    cases.push(("calf_clearance", s, 0.015));
     assert_eq!(cases.len(), NUM_CONSTRAINTS);
     for (name, s, expected) in cases {
         let c = violations(&s, &limits(), &cfg, w);
@@ -520,6 +528,36 @@ fn each_constraint_is_zero_when_satisfied_and_measures_its_excess() {
             }
         }
     }
+}
+
+#[test]
+fn the_calf_clearance_constraint_is_off_by_default_and_not_one_of_the_specs() {
+    assert_eq!(
+        CONSTRAINT_NAMES[NUM_CONSTRAINTS - EXTRA_CONSTRAINTS],
+        "calf_clearance"
+    );
+    assert_eq!(
+        NUM_CONSTRAINTS - EXTRA_CONSTRAINTS,
+        11,
+        "SPEC §5's constraints come first"
+    );
+    let mut s = nominal();
+    s.calf_clearance = -0.01; // a calf 1 cm into the terrain
+    let off = ConstraintConfig::default();
+    assert_eq!(violations(&s, &limits(), &off, 28.0)[11], 0.0);
+    let on = ConstraintConfig {
+        min_calf_clearance: 0.02,
+        ..off
+    };
+    assert!(close(violations(&s, &limits(), &on, 28.0)[11], 0.03, 1e-6));
+    // At the limit and over it, satisfied.
+    s.calf_clearance = 0.02;
+    assert_eq!(violations(&s, &limits(), &on, 28.0)[11], 0.0);
+    let bad = ConstraintConfig {
+        min_calf_clearance: -0.01,
+        ..on
+    };
+    assert!(bad.validate().unwrap_err().contains("min_calf_clearance"));
 }
 
 #[test]
@@ -592,14 +630,15 @@ fn upside_down_trunk_down_and_hops_trigger_the_hard_constraints() {
     assert!(
         row(0, "fall") > 0.0 && row(0, "body_contact") > 0.0,
         "upside down: {:?}",
-        &v[..11]
+        &v[..NUM_CONSTRAINTS]
     );
     assert!(
         row(1, "body_contact") > 0.0,
         "trunk on the ground: {:?}",
-        &v[11..22]
+        &v[NUM_CONSTRAINTS..2 * NUM_CONSTRAINTS]
     );
-    assert!(row(2, "max_height") > 0.0, "hop: {:?}", &v[22..33]);
+    let hop = &v[2 * NUM_CONSTRAINTS..];
+    assert!(row(2, "max_height") > 0.0, "hop: {hop:?}");
     assert!(p.terminated().iter().all(|t| *t));
     assert!(p
         .finished()
@@ -2113,4 +2152,33 @@ fn calf_clearance_term_reads_the_worlds_calves() {
         terms.calf_clearance
     );
     println!("standing calf clearances, m: {clearances:?}");
+}
+
+#[test]
+fn calf_clearance_constraint_reads_the_least_of_the_worlds_calves() {
+    // A limit above every standing calf's clearance (5.4 and 6.6 cm, the test above), so
+    // the first step's c is the limit less the lowest calf's clearance after it.
+    let mut cfg = flat_task();
+    cfg.constraints.min_calf_clearance = 0.1;
+    let k = CONSTRAINT_NAMES
+        .iter()
+        .position(|n| *n == "calf_clearance")
+        .unwrap();
+    let mut p = pool(cfg.clone(), 1);
+    p.step(&zero_actions(1)).expect("steps");
+    let lowest = p.envs()[0]
+        .world()
+        .calf_clearances()
+        .into_iter()
+        .fold(f32::INFINITY, f32::min);
+    assert!((0.0..0.1).contains(&lowest), "{lowest}");
+    let c = p.violations()[k];
+    assert!(close(c, 0.1 - lowest, 1e-6), "{c} against {}", 0.1 - lowest);
+    // Soft: the episode goes on.
+    assert!(!p.terminated()[0]);
+    // Off (the default), the same step reads 0.
+    cfg.constraints.min_calf_clearance = 0.0;
+    let mut p = pool(cfg, 1);
+    p.step(&zero_actions(1)).expect("steps");
+    assert_eq!(p.violations()[k], 0.0);
 }

@@ -1,4 +1,5 @@
-//! The 11 constraints of SPEC §5 as raw violations c ≥ 0 (0 when satisfied).
+//! The 11 constraints of SPEC §5, and one of ours (the calves' clearance, off unless
+//! configured), as raw violations c ≥ 0 (0 when satisfied).
 //!
 //! The environment only reports violations; turning them into termination
 //! probabilities (CaT) is the trainer's job. Hard constraints (p = 1) also end
@@ -9,8 +10,12 @@ use serde::{Deserialize, Serialize};
 use super::check_bounded_below;
 use crate::config::{NUM_FEET, NUM_JOINTS};
 
-/// Number of constraints.
-pub const NUM_CONSTRAINTS: usize = 11;
+/// Number of constraints: SPEC §5's 11, then [`EXTRA_CONSTRAINTS`] of ours.
+pub const NUM_CONSTRAINTS: usize = 12;
+
+/// How many of the last [`CONSTRAINT_NAMES`] are this project's, not SPEC §5's. They come
+/// last, so that SPEC's keep their columns, and each is off (c = 0) unless its limit is set.
+pub const EXTRA_CONSTRAINTS: usize = 1;
 
 /// Constraint names in the column order of the violation buffer.
 pub const CONSTRAINT_NAMES: [&str; NUM_CONSTRAINTS] = [
@@ -25,11 +30,12 @@ pub const CONSTRAINT_NAMES: [&str; NUM_CONSTRAINTS] = [
     "min_height",
     "max_height",
     "foot_impact",
+    "calf_clearance",
 ];
 
 /// Which constraints are hard (p = 1): they terminate and reset the episode.
 pub const HARD: [bool; NUM_CONSTRAINTS] = [
-    false, false, false, false, false, false, true, true, true, true, true,
+    false, false, false, false, false, false, true, true, true, true, true, false,
 ];
 
 /// CaT termination probabilities (p_min, p_max) per constraint, SPEC §5.
@@ -45,6 +51,7 @@ pub const P_RANGE: [(f32, f32); NUM_CONSTRAINTS] = [
     (1.0, 1.0),
     (1.0, 1.0),
     (1.0, 1.0),
+    (0.05, 0.25),
 ];
 
 /// Limits of the constraints (SI units).
@@ -77,6 +84,16 @@ pub struct ConstraintConfig {
     /// then hardly sees the wrist (models/TRAINING_LOG.md, section 15). Whether a step is in
     /// violation does not change, so the eval's violation times do not either.
     pub relative_joint_limits: bool,
+    /// The least clearance of any calf over the terrain below which the soft
+    /// `calf_clearance` constraint is violated, m ([`crate::world::World::calf_clearances`]);
+    /// 0, the default, turns it off (c = 0). Not one of SPEC §5's. Why: a calf on the
+    /// terrain is the most common first body contact of the policies that end early, the
+    /// calf 0.6–2.2 cm over it a step before (TRAINING_LOG §39), and body contact is hard:
+    /// CaT sees it only once it has happened, at p = 1. A soft limit a little above the
+    /// terrain lets CaT's graded termination act on the near misses too, which are far
+    /// more common than the contacts. A paid term for the same clearance ended a few fewer
+    /// episodes and came no closer (§39).
+    pub min_calf_clearance: f32,
 }
 
 impl Default for ConstraintConfig {
@@ -92,6 +109,7 @@ impl Default for ConstraintConfig {
             max_height: 0.6,
             max_foot_force: 10.0,
             relative_joint_limits: false,
+            min_calf_clearance: 0.0,
         }
     }
 }
@@ -115,6 +133,9 @@ impl ConstraintConfig {
         check_bounded_below("constraints", &positive, 0.0, false)?;
         if !(0.0 <= self.min_height && self.min_height < self.max_height) {
             return Err("constraints: need 0 <= min_height < max_height".into());
+        }
+        if !(0.0..=0.2).contains(&self.min_calf_clearance) {
+            return Err("constraints.min_calf_clearance must be in 0..=0.2 m (0 is off)".into());
         }
         Ok(())
     }
@@ -143,6 +164,10 @@ pub struct ConstraintInputs {
     pub peak_foot_force: f32,
     /// Total normal contact force on non-foot bodies over the substeps (max), N.
     pub body_contact_force: f32,
+    /// The least of the four calves' clearances over the terrain at the end of the step, m
+    /// ([`crate::world::World::calf_clearances`]); only read when
+    /// `min_calf_clearance` > 0, so the env may leave it at infinity otherwise.
+    pub calf_clearance: f32,
 }
 
 /// Per-joint limits the constraints compare against.
@@ -181,7 +206,7 @@ fn worst(excess: impl Iterator<Item = f32>) -> f32 {
     excess.fold(0.0, f32::max)
 }
 
-/// The 11 violations, in [`CONSTRAINT_NAMES`] order. `weight` is m·g, N.
+/// The violations, in [`CONSTRAINT_NAMES`] order. `weight` is m·g, N.
 pub fn violations(
     s: &ConstraintInputs,
     limits: &JointLimits,
@@ -233,5 +258,10 @@ pub fn violations(
         (cfg.min_height - s.height).max(0.0),
         (s.height - cfg.max_height).max(0.0),
         (s.peak_foot_force - cfg.max_foot_force * weight).max(0.0),
+        if cfg.min_calf_clearance > 0.0 {
+            (cfg.min_calf_clearance - s.calf_clearance).max(0.0)
+        } else {
+            0.0
+        },
     ]
 }

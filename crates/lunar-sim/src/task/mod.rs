@@ -1283,6 +1283,13 @@ impl Env {
             foot_forces: *w.foot_forces(),
             peak_foot_force,
             body_contact_force,
+            calf_clearance: if cfg.constraints.min_calf_clearance > 0.0 {
+                w.calf_clearances()
+                    .into_iter()
+                    .fold(f32::INFINITY, f32::min)
+            } else {
+                f32::INFINITY
+            },
         };
         let violations = violations(&inputs, &shared.limits, &cfg.constraints, shared.weight);
         let (pos_err, rot_err) = self.ee_errors();
