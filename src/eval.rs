@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use lunar_sim::config::{Gravity, NUM_LEG_JOINTS};
 use lunar_sim::env::EnvPool;
-use lunar_sim::task::constraint::{CONSTRAINT_NAMES, HARD, NUM_CONSTRAINTS};
+use lunar_sim::task::constraint::{CONSTRAINT_NAMES, EXTRA_CONSTRAINTS, HARD, NUM_CONSTRAINTS};
 use lunar_sim::task::{EpisodeInfo, TaskConfig};
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
 use rand::{Rng, SeedableRng};
@@ -558,14 +558,14 @@ impl EvalReport {
             "| mean EE orientation error | {:.2}° | {:.1}° |\n",
             r.mean, PAPER_ORIENTATION_ERROR_DEG
         );
-        let soft_max = s
-            .violation_time
+        // The paper's figures are of SPEC §5's constraints, which come first; ours after them.
+        let spec = &s.violation_time[..NUM_CONSTRAINTS - EXTRA_CONSTRAINTS];
+        let soft_max = spec
             .iter()
             .filter(|v| !v.hard)
             .map(|v| v.percent)
             .fold(0.0, f64::max);
-        let hard_max = s
-            .violation_time
+        let hard_max = spec
             .iter()
             .filter(|v| v.hard)
             .map(|v| v.percent)
@@ -600,11 +600,16 @@ impl EvalReport {
             s.mean_joint_power_w
         );
         md += "## Constraints\n\n| constraint | kind | time in violation | episodes with a violation |\n|---|---|---|---|\n";
-        for v in &s.violation_time {
+        for (k, v) in s.violation_time.iter().enumerate() {
             md += &format!(
-                "| {} | {} | {:.3} % | {:.1} % |\n",
+                "| {} | {}{} | {:.3} % | {:.1} % |\n",
                 v.name,
                 if v.hard { "hard" } else { "soft" },
+                if k >= NUM_CONSTRAINTS - EXTRA_CONSTRAINTS {
+                    " (ours, not SPEC's)"
+                } else {
+                    ""
+                },
                 v.percent,
                 v.episodes_percent
             );
@@ -779,6 +784,7 @@ mod tests {
     fn summary_by_hand() {
         let mut v = [0; NUM_CONSTRAINTS];
         v[0] = 30; // joint_position: 30 of the 400 steps below
+        v[11] = 200; // calf_clearance, ours: half of them, left out of the paper's rows
         let mut hard = [0; NUM_CONSTRAINTS];
         hard[8] = 1; // min_height once, ending the episode
         let report = EvalReport {
@@ -807,6 +813,8 @@ mod tests {
         let md = report.markdown();
         assert!(md.contains("| mean EE position error | 12.00 cm | 4.0 cm |"));
         assert!(md.contains("| min_height | hard | 0.250 % | 33.3 % |"));
+        assert!(md.contains("| worst soft constraint, time in violation | 7.500 % |"));
+        assert!(md.contains("| calf_clearance | soft (ours, not SPEC's) | 50.000 % | 33.3 % |"));
         assert!(!md.contains("mirror image") && report.to_json()["mirror_averaged"] == false);
         let mirrored = EvalReport {
             mirror_averaged: true,
