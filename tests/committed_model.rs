@@ -12,7 +12,9 @@
 //! that price for 500 and 700 iterations (`arm-servo-pf-mirror-engage-11300/` and
 //! `arm-servo-pf-mirror-engage-11500/`, §37), and for 100 more, the closest in position
 //! (`arm-servo-pf-mirror-engage-11600/`, §38), and that checkpoint with its EE servo
-//! weighing the orientation near the goal (`arm-servo-pf-mirror-engage-11600-tw/`, §40).
+//! weighing the orientation near the goal (`arm-servo-pf-mirror-engage-11600-tw/`, §40),
+//! and that trained on for 400 iterations with the calves' clearance constrained, the
+//! closest in position (`arm-servo-pf-mirror-calf25-12000/`, §42).
 //! The full evaluations stay out of CI.
 
 use std::path::{Path, PathBuf};
@@ -104,13 +106,30 @@ fn closest_in_position_model_reproduces_its_report() {
 #[test]
 fn orientation_weighed_servo_model_reproduces_its_report() {
     let dir = "models/experiments/arm-servo-pf-mirror-engage-11600-tw";
-    let (_, task) = load_lunar_policy(&model_dir(dir).join("checkpoint.safetensors"), 1)
-        .expect("the committed checkpoint loads");
     assert_eq!(
-        task.arm_twist_orientation_weight, 0.2,
+        checkpoint_task(dir).arm_twist_orientation_weight,
+        0.2,
         "the EE servo weighs a radian as 0.2 m"
     );
     mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
+}
+
+#[test]
+fn calf_clearance_constraint_model_reproduces_its_report() {
+    let dir = "models/experiments/arm-servo-pf-mirror-calf25-12000";
+    assert_eq!(
+        checkpoint_task(dir).constraints.min_calf_clearance,
+        0.025,
+        "trained with the calves' clearance constrained at 2.5 cm"
+    );
+    mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
+}
+
+/// The task config that the committed checkpoint in the model folder `relative` carries.
+fn checkpoint_task(relative: &str) -> lunar_sim::task::TaskConfig {
+    let (_, task) = load_lunar_policy(&model_dir(relative).join("checkpoint.safetensors"), 1)
+        .expect("the committed checkpoint loads");
+    task
 }
 
 /// `file` in the model folder `relative`, a policy file or a checkpoint (which is one too).
@@ -176,7 +195,9 @@ fn reproduces_its_report(policy: &Path, report_dir: &Path) -> EvalReport {
             .map(|(v, len)| v[k] as f64 / len.max(1) as f64)
             .collect()
     };
-    for k in 0..11 {
+    // Every constraint the committed report has (SPEC's 11, or 12 with ours).
+    let recorded = episodes[0]["violation_steps"].as_array().unwrap().len();
+    for k in 0..recorded {
         let mut theirs = episodes.iter().map(|e| {
             let v = e["violation_steps"].as_array().unwrap();
             (
