@@ -237,8 +237,9 @@ fn a_resume_may_change_p_max_but_not_what_is_constrained() {
     let e = d.load_checkpoint(&ck).unwrap_err();
     assert!(e.to_string().contains("constraint list differs"), "{e}");
 
-    // The other way, a constraint added after the saved ones (none here), is a resume: the
-    // speed constraint's maximum starts unseeded and its first batch seeds it.
+    // The other way, a constraint added after the saved ones (none here), is a resume, and
+    // the added constraint is measured from its first iteration on (that its first batch
+    // seeds its maximum is checked by hand in gae_cat.rs).
     let unconstrained = dir.join("unconstrained.safetensors");
     d.step_iteration().unwrap();
     d.save_checkpoint(&unconstrained).unwrap();
