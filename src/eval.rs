@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use lunar_sim::config::{Gravity, NUM_LEG_JOINTS};
 use lunar_sim::env::EnvPool;
-use lunar_sim::task::constraint::{CONSTRAINT_NAMES, EXTRA_CONSTRAINTS, HARD, NUM_CONSTRAINTS};
+use lunar_sim::task::constraint::{CONSTRAINT_NAMES, HARD, NUM_CONSTRAINTS, SPEC_CONSTRAINTS};
 use lunar_sim::task::{EpisodeInfo, TaskConfig};
 use lunar_sim::terrain::{TerrainConfig, TerrainPreset};
 use rand::{Rng, SeedableRng};
@@ -559,7 +559,7 @@ impl EvalReport {
             r.mean, PAPER_ORIENTATION_ERROR_DEG
         );
         // The paper's figures are of SPEC §5's constraints, which come first; ours after them.
-        let spec = &s.violation_time[..NUM_CONSTRAINTS - EXTRA_CONSTRAINTS];
+        let spec = &s.violation_time[..SPEC_CONSTRAINTS];
         let soft_max = spec
             .iter()
             .filter(|v| !v.hard)
@@ -605,7 +605,7 @@ impl EvalReport {
                 "| {} | {}{} | {:.3} % | {:.1} % |\n",
                 v.name,
                 if v.hard { "hard" } else { "soft" },
-                if k >= NUM_CONSTRAINTS - EXTRA_CONSTRAINTS {
+                if k >= SPEC_CONSTRAINTS {
                     " (ours, not SPEC's)"
                 } else {
                     ""

@@ -795,11 +795,11 @@ impl<E: VecEnv> Runner<E> {
         // what the saved ones constrain may not change.
         let kind = |c: &crate::env::ConstraintSpec| (c.name.clone(), c.hard);
         let ours = self.cat.specs();
-        if specs.len() > ours.len()
-            || !specs
-                .iter()
-                .map(kind)
-                .eq(ours.iter().take(specs.len()).map(kind))
+        // A saved list longer than ours fails too: `take` then yields fewer.
+        if !specs
+            .iter()
+            .map(kind)
+            .eq(ours.iter().take(specs.len()).map(kind))
         {
             return Err(RunnerError::Mismatch(format!(
                 "constraint list differs from the env's: the checkpoint's {:?} must be the first \

@@ -6,8 +6,8 @@ use lunar_sim::config::NUM_JOINTS;
 use lunar_sim::env::EnvPool;
 use lunar_sim::task::command::{rotation_angle, RangeCurriculum};
 use lunar_sim::task::constraint::{
-    violations, ConstraintConfig, ConstraintInputs, JointLimits, CONSTRAINT_NAMES,
-    EXTRA_CONSTRAINTS, NUM_CONSTRAINTS,
+    violations, ConstraintConfig, ConstraintInputs, JointLimits, CONSTRAINT_NAMES, NUM_CONSTRAINTS,
+    SPEC_CONSTRAINTS,
 };
 use lunar_sim::task::reward::{
     action_rate_reward, approach_reward, base_gate, calf_clearance_reward, heading_reward,
@@ -532,15 +532,8 @@ fn each_constraint_is_zero_when_satisfied_and_measures_its_excess() {
 
 #[test]
 fn the_calf_clearance_constraint_is_off_by_default_and_not_one_of_the_specs() {
-    assert_eq!(
-        CONSTRAINT_NAMES[NUM_CONSTRAINTS - EXTRA_CONSTRAINTS],
-        "calf_clearance"
-    );
-    assert_eq!(
-        NUM_CONSTRAINTS - EXTRA_CONSTRAINTS,
-        11,
-        "SPEC §5's constraints come first"
-    );
+    assert_eq!(CONSTRAINT_NAMES[SPEC_CONSTRAINTS], "calf_clearance");
+    assert_eq!(SPEC_CONSTRAINTS, 11, "SPEC §5's constraints come first");
     let mut s = nominal();
     s.calf_clearance = -0.01; // a calf 1 cm into the terrain
     let off = ConstraintConfig::default();

@@ -10,12 +10,13 @@ use serde::{Deserialize, Serialize};
 use super::check_bounded_below;
 use crate::config::{NUM_FEET, NUM_JOINTS};
 
-/// Number of constraints: SPEC §5's 11, then [`EXTRA_CONSTRAINTS`] of ours.
-pub const NUM_CONSTRAINTS: usize = 12;
+/// How many of the first [`CONSTRAINT_NAMES`] are SPEC §5's; the rest are this project's.
+/// Ours come last, so that SPEC's keep their columns, and each is off (c = 0) unless its
+/// limit is set.
+pub const SPEC_CONSTRAINTS: usize = 11;
 
-/// How many of the last [`CONSTRAINT_NAMES`] are this project's, not SPEC §5's. They come
-/// last, so that SPEC's keep their columns, and each is off (c = 0) unless its limit is set.
-pub const EXTRA_CONSTRAINTS: usize = 1;
+/// Number of constraints: SPEC §5's [`SPEC_CONSTRAINTS`], then one of ours.
+pub const NUM_CONSTRAINTS: usize = SPEC_CONSTRAINTS + 1;
 
 /// Constraint names in the column order of the violation buffer.
 pub const CONSTRAINT_NAMES: [&str; NUM_CONSTRAINTS] = [
