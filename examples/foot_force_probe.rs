@@ -2,7 +2,9 @@
 //! 400 policy steps and prints the distribution of the std of the four foot
 //! forces, in units of the robot's weight m·g: read at the last physics step of
 //! each policy step (what the `foot_force_std` constraint reads) and averaged over
-//! the policy step's physics steps.
+//! the policy step's physics steps. A third column bins the last physics step of
+//! the policy steps on which the base stood still (speed under 0.05 m/s), to tell a
+//! gait's uneven load from a stance's.
 //!
 //! `cargo run --release --example foot_force_probe -- models/lunar-cpu/policy.safetensors`
 //!
@@ -20,6 +22,8 @@ const POLICY_STEPS: usize = 400;
 /// Histogram bin width, in m·g.
 const BIN: f32 = 0.25;
 const BINS: usize = 8;
+/// Base speed under which a policy step counts as standing, in m/s.
+const STILL_SPEED: f32 = 0.05;
 
 fn std_of_four(f: &[f32; 4]) -> f32 {
     let mean = f.iter().sum::<f32>() / 4.0;
@@ -39,6 +43,7 @@ fn main() {
     let weight = pool.shared().weight;
     let mut last_hist = [0usize; BINS];
     let mut mean_hist = [0usize; BINS];
+    let mut still_hist = [0usize; BINS];
     for _ in 0..POLICY_STEPS {
         let action = policy.act(pool.observations()).to_vec();
         let mut mean = vec![[0f32; 4]; ENVS];
@@ -52,13 +57,22 @@ fn main() {
         }
         for (m, env) in mean.iter().zip(pool.envs()) {
             let bin = |s: f32| ((s / weight / BIN) as usize).min(BINS - 1);
-            last_hist[bin(std_of_four(env.world().foot_forces()))] += 1;
+            let last = bin(std_of_four(env.world().foot_forces()));
+            last_hist[last] += 1;
             mean_hist[bin(std_of_four(m))] += 1;
+            if env.world().base_linvel().length() < STILL_SPEED {
+                still_hist[last] += 1;
+            }
         }
     }
     let total = (ENVS * POLICY_STEPS) as f64;
     println!("weight m·g = {weight:.1} N, {ENVS} envs × {POLICY_STEPS} policy steps");
-    println!("foot-force std (m·g) | last physics step | policy-step mean");
+    let still = still_hist.iter().sum::<usize>() as f64;
+    println!(
+        "standing (base under {STILL_SPEED} m/s): {:.1} % of the policy steps",
+        100.0 * still / total
+    );
+    println!("foot-force std (m·g) | last physics step | policy-step mean | last, standing");
     for b in 0..BINS {
         let upper = if b + 1 == BINS {
             "∞".to_string()
@@ -66,10 +80,11 @@ fn main() {
             format!("{:.2}", (b + 1) as f32 * BIN)
         };
         println!(
-            "{:.2}–{upper} | {:.2} % | {:.2} %",
+            "{:.2}–{upper} | {:.2} % | {:.2} % | {:.2} %",
             b as f32 * BIN,
             100.0 * last_hist[b] as f64 / total,
-            100.0 * mean_hist[b] as f64 / total
+            100.0 * mean_hist[b] as f64 / total,
+            100.0 * still_hist[b] as f64 / still.max(1.0)
         );
     }
 }

@@ -480,17 +480,26 @@ impl World {
     /// calf on the terrain is what ends most of the episodes that end early
     /// (TRAINING_LOG §38), and CaT only sees it once it touches.
     pub fn calf_clearances(&self) -> [f32; NUM_FEET] {
+        self.calf_clearances_within(0.0)
+    }
+
+    /// [`World::calf_clearances`], each the lower of now and `lookahead` s ahead, with
+    /// every sampled point moved on by its present velocity over that time (the calf's
+    /// axis keeps its present direction). 0 is now only. Why: the calves that touch the
+    /// terrain are 2 cm clear of it a policy step before (TRAINING_LOG §42), a swing's
+    /// speed that a clearance read now does not see.
+    pub fn calf_clearances_within(&self, lookahead: f32) -> [f32; NUM_FEET] {
         let model = &self.template.model;
         std::array::from_fn(|leg| {
             model.calf_cylinders[leg]
                 .iter()
-                .map(|handle| self.cylinder_clearance(*handle))
+                .map(|handle| self.cylinder_clearance(*handle, lookahead))
                 .fold(f32::INFINITY, f32::min)
         })
     }
 
-    /// [`World::calf_clearances`] for one cylinder collider.
-    fn cylinder_clearance(&self, handle: ColliderHandle) -> f32 {
+    /// [`World::calf_clearances_within`] for one cylinder collider.
+    fn cylinder_clearance(&self, handle: ColliderHandle, lookahead: f32) -> f32 {
         let collider = &self.state.colliders[handle];
         let cylinder = collider
             .shape()
@@ -499,16 +508,23 @@ impl World {
         // From the body's pose, not `collider.position()`: Rapier places colliders only
         // in a step, so after a reset theirs are the template's until the next one.
         let body = collider.parent().expect("a calf cylinder is on its link");
+        let body = &self.state.bodies[body];
         let local = collider.position_wrt_parent().copied().unwrap_or_default();
-        let pose = *self.state.bodies[body].position() * local;
+        let pose = *body.position() * local;
         let axis = pose.rotation * Vector::Y;
         let rim = cylinder.radius * (1.0 - axis.z * axis.z).max(0.0).sqrt();
         let ground = &self.template.ground;
+        let clearance = |p: Vector| p.z - ground.height_at(p.x, p.y) - rim;
         [-1.0f32, 0.0, 1.0]
             .iter()
             .map(|s| {
                 let p = pose.translation + axis * (s * cylinder.half_height);
-                p.z - ground.height_at(p.x, p.y) - rim
+                let now = clearance(p);
+                if lookahead > 0.0 {
+                    now.min(clearance(p + body.velocity_at_point(p) * lookahead))
+                } else {
+                    now
+                }
             })
             .fold(f32::INFINITY, f32::min)
     }

@@ -510,6 +510,57 @@ fn the_arm_search_finds_the_joints_of_a_reachable_ee_position() {
 }
 
 #[test]
+fn calf_clearances_ahead_are_where_the_calves_then_are() {
+    // No gravity, so the robot moves as one rigid body at the velocity it is given; a
+    // descent at 1 m/s with a yaw at 2 rad/s, its joints held. What the clearance read
+    // `h` s ahead predicts is compared with the clearance the simulation then reaches:
+    // they differ by the arc the yaw draws and the joints' small give, under 2 mm here.
+    let t = WorldTemplate::new(WorldConfig {
+        gravity: Gravity::Custom(0.0),
+        terrain: TerrainConfig::preset(TerrainPreset::Flat, 0),
+        ..WorldConfig::default()
+    })
+    .expect("builds");
+    let mut world = World::new(t);
+    let mut s = floating(&mut world, 0.4);
+    s.base_linvel = Vector::new(0.3, 0.0, -1.0);
+    s.base_angvel = Vector::new(0.0, 0.0, 2.0);
+    world.reset(&s);
+    world.set_targets(&s.q);
+    world.step();
+    let h = 0.04;
+    let steps = (h / world.dt()).round() as usize;
+    let now = world.calf_clearances();
+    let ahead = world.calf_clearances_within(h);
+    assert_eq!(world.calf_clearances_within(0.0), now);
+    for _ in 0..steps {
+        world.step();
+    }
+    let then = world.calf_clearances();
+    for leg in 0..4 {
+        // 1 m/s down for 0.04 s: 4 cm lower.
+        assert!(
+            (now[leg] - ahead[leg] - 0.04).abs() < 2e-3,
+            "leg {leg}: now {} ahead {}",
+            now[leg],
+            ahead[leg]
+        );
+        assert!(
+            (ahead[leg] - then[leg]).abs() < 2e-3,
+            "leg {leg}: predicted {} reached {}",
+            ahead[leg],
+            then[leg]
+        );
+    }
+    // Rising, now is the lower of the two.
+    s.base_linvel = Vector::new(0.0, 0.0, 1.0);
+    s.base_angvel = Vector::ZERO;
+    world.reset(&s);
+    world.step();
+    assert_eq!(world.calf_clearances_within(h), world.calf_clearances());
+}
+
+#[test]
 fn calf_clearances_match_parry_distances_over_flat_ground() {
     let t = template(Gravity::Moon, TerrainPreset::Flat);
     let mut world = World::new(t.clone());

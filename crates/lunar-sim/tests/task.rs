@@ -551,6 +551,16 @@ fn the_calf_clearance_constraint_is_off_by_default_and_not_one_of_the_specs() {
         ..on
     };
     assert!(bad.validate().unwrap_err().contains("min_calf_clearance"));
+    for lookahead in [-0.01, 0.2] {
+        let bad = ConstraintConfig {
+            calf_clearance_lookahead: lookahead,
+            ..on
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .contains("calf_clearance_lookahead"));
+    }
 }
 
 #[test]
@@ -2174,4 +2184,31 @@ fn calf_clearance_constraint_reads_the_least_of_the_worlds_calves() {
     let mut p = pool(cfg, 1);
     p.step(&zero_actions(1)).expect("steps");
     assert_eq!(p.violations()[k], 0.0);
+}
+
+#[test]
+fn calf_clearance_constraint_reads_the_worlds_calves_ahead_with_a_lookahead() {
+    // The robot settling onto the terrain from its spawn height: its calves move, so the
+    // clearance 0.05 s ahead differs from now's, and c must be the limit less it.
+    let mut cfg = flat_task();
+    cfg.constraints.min_calf_clearance = 0.1;
+    cfg.constraints.calf_clearance_lookahead = 0.05;
+    let k = CONSTRAINT_NAMES
+        .iter()
+        .position(|n| *n == "calf_clearance")
+        .unwrap();
+    let mut p = pool(cfg, 1);
+    p.step(&zero_actions(1)).expect("steps");
+    let lowest = |w: &lunar_sim::world::World, h: f32| {
+        w.calf_clearances_within(h)
+            .into_iter()
+            .fold(f32::INFINITY, f32::min)
+    };
+    let (now, ahead) = (
+        lowest(p.envs()[0].world(), 0.0),
+        lowest(p.envs()[0].world(), 0.05),
+    );
+    assert!(ahead < now, "ahead {ahead} now {now}");
+    let c = p.violations()[k];
+    assert!(close(c, 0.1 - ahead, 1e-6), "{c} against {}", 0.1 - ahead);
 }

@@ -95,6 +95,13 @@ pub struct ConstraintConfig {
     /// more common than the contacts. A paid term for the same clearance ended a few fewer
     /// episodes and came no closer (§39).
     pub min_calf_clearance: f32,
+    /// How far ahead the `calf_clearance` constraint also reads each calf's clearance, s:
+    /// its sampled points moved on by their present velocities over this time, the lower
+    /// of now and then taken ([`crate::world::World::calf_clearances_within`]). 0, the
+    /// default, reads now only. Why: at a 1.5 cm limit the calves that then touched the
+    /// terrain were 2.2 cm clear a policy step (0.02 s) before (TRAINING_LOG §42), so the
+    /// limit read now never saw them coming.
+    pub calf_clearance_lookahead: f32,
 }
 
 impl Default for ConstraintConfig {
@@ -111,6 +118,7 @@ impl Default for ConstraintConfig {
             max_foot_force: 10.0,
             relative_joint_limits: false,
             min_calf_clearance: 0.0,
+            calf_clearance_lookahead: 0.0,
         }
     }
 }
@@ -137,6 +145,11 @@ impl ConstraintConfig {
         }
         if !(0.0..=0.2).contains(&self.min_calf_clearance) {
             return Err("constraints.min_calf_clearance must be in 0..=0.2 m (0 is off)".into());
+        }
+        if !(0.0..=0.1).contains(&self.calf_clearance_lookahead) {
+            return Err(
+                "constraints.calf_clearance_lookahead must be in 0..=0.1 s (0 is now only)".into(),
+            );
         }
         Ok(())
     }
@@ -165,8 +178,9 @@ pub struct ConstraintInputs {
     pub peak_foot_force: f32,
     /// Total normal contact force on non-foot bodies over the substeps (max), N.
     pub body_contact_force: f32,
-    /// The least of the four calves' clearances over the terrain at the end of the step, m
-    /// ([`crate::world::World::calf_clearances`]); only read when
+    /// The least of the four calves' clearances over the terrain at the end of the step, m,
+    /// over `calf_clearance_lookahead` s ahead as well
+    /// ([`crate::world::World::calf_clearances_within`]); only read when
     /// `min_calf_clearance` > 0, so the env may leave it at infinity otherwise.
     pub calf_clearance: f32,
 }

@@ -1284,7 +1284,7 @@ impl Env {
             peak_foot_force,
             body_contact_force,
             calf_clearance: if cfg.constraints.min_calf_clearance > 0.0 {
-                w.calf_clearances()
+                w.calf_clearances_within(cfg.constraints.calf_clearance_lookahead)
                     .into_iter()
                     .fold(f32::INFINITY, f32::min)
             } else {
