@@ -8,6 +8,10 @@
 //!
 //! `cargo run --release --example foot_force_probe -- models/lunar-cpu/policy.safetensors`
 //!
+//! With `--hold` after the file, every action is 0 instead of the policy's: the legs
+//! held at their default pose on the policy's own task (terrain, randomisation), the
+//! stance without any steps, to compare with the policy's.
+//!
 //! The task runs at decimation 1 with each action held for the policy's own
 //! decimation, so that every physics step's foot forces can be read; the
 //! behaviour is the policy's (TRAINING_LOG.md, section 7).
@@ -31,11 +35,16 @@ fn std_of_four(f: &[f32; 4]) -> f32 {
 }
 
 fn main() {
-    let path = std::env::args()
-        .nth(1)
-        .expect("usage: foot_force_probe POLICY_FILE");
+    let args: Vec<String> = std::env::args().collect();
+    let usage = "usage: foot_force_probe POLICY_FILE [--hold]";
+    let path = args.get(1).expect(usage);
+    let hold = match args.get(2).map(String::as_str) {
+        None => false,
+        Some("--hold") => true,
+        Some(other) => panic!("{usage}: unknown argument {other:?}"),
+    };
     let (mut policy, mut task) =
-        load_lunar_policy(Path::new(&path), ENVS).unwrap_or_else(|e| panic!("{e}"));
+        load_lunar_policy(Path::new(path), ENVS).unwrap_or_else(|e| panic!("{e}"));
     let decimation = task.decimation;
     task.decimation = 1;
     let mut pool = EnvPool::new(task, ENVS, 7).unwrap_or_else(|e| panic!("{e}"));
@@ -45,7 +54,11 @@ fn main() {
     let mut mean_hist = [0usize; BINS];
     let mut still_hist = [0usize; BINS];
     for _ in 0..POLICY_STEPS {
-        let action = policy.act(pool.observations()).to_vec();
+        let action = if hold {
+            vec![0.0; ENVS * lunar_sim::task::ACTION_DIM]
+        } else {
+            policy.act(pool.observations()).to_vec()
+        };
         let mut mean = vec![[0f32; 4]; ENVS];
         for _ in 0..decimation {
             pool.step(&action).unwrap_or_else(|e| panic!("{e}"));
