@@ -100,7 +100,9 @@ pub struct ConstraintConfig {
     /// of now and then taken ([`crate::world::World::calf_clearances_within`]). 0, the
     /// default, reads now only. Why: at a 1.5 cm limit the calves that then touched the
     /// terrain were 2.2 cm clear a policy step (0.02 s) before (TRAINING_LOG §42), so the
-    /// limit read now never saw them coming.
+    /// limit read now never saw them coming. Trained at 0.04 s the policy stood taller and
+    /// rolled, ending more episodes (§43): a calf over a landing foot is stopped by it, and
+    /// the straight line ahead does not know that.
     pub calf_clearance_lookahead: f32,
 }
 
