@@ -519,12 +519,7 @@ impl World {
             .iter()
             .map(|s| {
                 let p = pose.translation + axis * (s * cylinder.half_height);
-                let now = clearance(p);
-                if lookahead > 0.0 {
-                    now.min(clearance(p + body.velocity_at_point(p) * lookahead))
-                } else {
-                    now
-                }
+                clearance(p).min(clearance(p + body.velocity_at_point(p) * lookahead))
             })
             .fold(f32::INFINITY, f32::min)
     }

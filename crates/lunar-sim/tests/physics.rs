@@ -532,7 +532,6 @@ fn calf_clearances_ahead_are_where_the_calves_then_are() {
     let steps = (h / world.dt()).round() as usize;
     let now = world.calf_clearances();
     let ahead = world.calf_clearances_within(h);
-    assert_eq!(world.calf_clearances_within(0.0), now);
     for _ in 0..steps {
         world.step();
     }
@@ -552,12 +551,18 @@ fn calf_clearances_ahead_are_where_the_calves_then_are() {
             then[leg]
         );
     }
-    // Rising, now is the lower of the two.
-    s.base_linvel = Vector::new(0.0, 0.0, 1.0);
-    s.base_angvel = Vector::ZERO;
-    world.reset(&s);
-    world.step();
-    assert_eq!(world.calf_clearances_within(h), world.calf_clearances());
+    // Rising, now is the lower of the two; at rest, ahead is now.
+    for vz in [1.0, 0.0] {
+        s.base_linvel = Vector::new(0.0, 0.0, vz);
+        s.base_angvel = Vector::ZERO;
+        world.reset(&s);
+        world.step();
+        assert_eq!(
+            world.calf_clearances_within(h),
+            world.calf_clearances(),
+            "{vz} m/s"
+        );
+    }
 }
 
 #[test]

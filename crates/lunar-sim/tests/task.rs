@@ -2157,58 +2157,48 @@ fn calf_clearance_term_reads_the_worlds_calves() {
     println!("standing calf clearances, m: {clearances:?}");
 }
 
-#[test]
-fn calf_clearance_constraint_reads_the_least_of_the_worlds_calves() {
-    // A limit above every standing calf's clearance (5.4 and 6.6 cm, the test above), so
-    // the first step's c is the limit less the lowest calf's clearance after it.
+/// One step of a flat task with the calf-clearance limit at 0.1 m (above every standing
+/// calf's clearance, 5.4 and 6.6 cm, the test above) read `lookahead` s ahead: the pool
+/// after it, the constraint's c, and the lowest calf's clearance now and `lookahead` ahead.
+fn calf_constraint_after_a_step(lookahead: f32) -> (EnvPool, f32, f32, f32) {
     let mut cfg = flat_task();
     cfg.constraints.min_calf_clearance = 0.1;
-    let k = CONSTRAINT_NAMES
-        .iter()
-        .position(|n| *n == "calf_clearance")
-        .unwrap();
-    let mut p = pool(cfg.clone(), 1);
+    cfg.constraints.calf_clearance_lookahead = lookahead;
+    let mut p = pool(cfg, 1);
     p.step(&zero_actions(1)).expect("steps");
-    let lowest = p.envs()[0]
-        .world()
-        .calf_clearances()
-        .into_iter()
-        .fold(f32::INFINITY, f32::min);
+    let lowest = |h: f32| {
+        p.envs()[0]
+            .world()
+            .calf_clearances_within(h)
+            .into_iter()
+            .fold(f32::INFINITY, f32::min)
+    };
+    let (now, ahead) = (lowest(0.0), lowest(lookahead));
+    let c = p.violations()[SPEC_CONSTRAINTS];
+    (p, c, now, ahead)
+}
+
+#[test]
+fn calf_clearance_constraint_reads_the_least_of_the_worlds_calves() {
+    // The first step's c is the limit less the lowest calf's clearance after it.
+    let (p, c, lowest, _) = calf_constraint_after_a_step(0.0);
     assert!((0.0..0.1).contains(&lowest), "{lowest}");
-    let c = p.violations()[k];
     assert!(close(c, 0.1 - lowest, 1e-6), "{c} against {}", 0.1 - lowest);
     // Soft: the episode goes on.
     assert!(!p.terminated()[0]);
     // Off (the default), the same step reads 0.
+    let mut cfg = flat_task();
     cfg.constraints.min_calf_clearance = 0.0;
     let mut p = pool(cfg, 1);
     p.step(&zero_actions(1)).expect("steps");
-    assert_eq!(p.violations()[k], 0.0);
+    assert_eq!(p.violations()[SPEC_CONSTRAINTS], 0.0);
 }
 
 #[test]
 fn calf_clearance_constraint_reads_the_worlds_calves_ahead_with_a_lookahead() {
     // The robot settling onto the terrain from its spawn height: its calves move, so the
     // clearance 0.05 s ahead differs from now's, and c must be the limit less it.
-    let mut cfg = flat_task();
-    cfg.constraints.min_calf_clearance = 0.1;
-    cfg.constraints.calf_clearance_lookahead = 0.05;
-    let k = CONSTRAINT_NAMES
-        .iter()
-        .position(|n| *n == "calf_clearance")
-        .unwrap();
-    let mut p = pool(cfg, 1);
-    p.step(&zero_actions(1)).expect("steps");
-    let lowest = |w: &lunar_sim::world::World, h: f32| {
-        w.calf_clearances_within(h)
-            .into_iter()
-            .fold(f32::INFINITY, f32::min)
-    };
-    let (now, ahead) = (
-        lowest(p.envs()[0].world(), 0.0),
-        lowest(p.envs()[0].world(), 0.05),
-    );
+    let (_, c, now, ahead) = calf_constraint_after_a_step(0.05);
     assert!(ahead < now, "ahead {ahead} now {now}");
-    let c = p.violations()[k];
     assert!(close(c, 0.1 - ahead, 1e-6), "{c} against {}", 0.1 - ahead);
 }
