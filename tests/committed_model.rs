@@ -125,6 +125,21 @@ fn calf_clearance_constraint_model_reproduces_its_report() {
     mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
 }
 
+#[test]
+fn calf_clearance_continued_model_reproduces_its_report() {
+    let dir = "models/experiments/arm-servo-pf-mirror-calf25-12200";
+    let task = checkpoint_task(dir);
+    assert_eq!(
+        (
+            task.constraints.min_calf_clearance,
+            task.constraints.stance_foot_force_radius
+        ),
+        (0.025, 0.0),
+        "calf25-12000's task, trained on unchanged"
+    );
+    mirror_averaged_file_reproduces_its_report(dir, "checkpoint.safetensors");
+}
+
 /// The task config that the committed checkpoint in the model folder `relative` carries.
 fn checkpoint_task(relative: &str) -> lunar_sim::task::TaskConfig {
     let (_, task) = load_lunar_policy(&model_dir(relative).join("checkpoint.safetensors"), 1)

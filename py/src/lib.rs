@@ -402,7 +402,7 @@ impl VecEnv {
     /// shape (N, 18). Finished environments reset at once (their obs row is the
     /// new episode's first). Returns `(obs, reward, terminated, truncated, info)`:
     /// float32 (N, 261), float32 (N,), bool (N,), bool (N,), and
-    /// `info["violations"]` float32 (N, 12) (raw c >= 0 per constraint), plus
+    /// `info["violations"]` float32 (N, 13) (raw c >= 0 per constraint), plus
     /// `info["episode"]` (dict of (N,) arrays) and `info["_episode"]` (bool mask)
     /// when an episode ended. The GIL is released while the pool steps.
     fn step<'py>(

@@ -24,6 +24,8 @@ import pytest
 from lunar_cat import _lunar_cat
 
 N = 4
+# Constraint columns: SPEC §5's 11, then two of ours (calf_clearance, stance_foot_force_std).
+NUM_CONSTRAINTS = 13
 # Short episodes so that auto-resets happen within a few dozen steps (0.4 s / 0.02 s = 20 steps).
 SHORT = "decimation = 4\nepisode_length = 0.4\n"
 
@@ -40,8 +42,9 @@ def test_reset_and_step_shapes_dtypes_and_info():
     assert (env.num_envs, env.obs_dim, env.action_dim) == (N, 261, 18)
     assert env.dt == pytest.approx(0.02)
     assert env.episode_steps == 20
-    assert len(env.constraint_names) == 12 and env.constraint_names[0] == "joint_position"
-    assert len(env.hard_constraints) == 12 and sum(env.hard_constraints) == 5
+    assert len(env.constraint_names) == NUM_CONSTRAINTS and env.constraint_names[0] == "joint_position"
+    assert env.constraint_names[-2:] == ["calf_clearance", "stance_foot_force_std"]
+    assert len(env.hard_constraints) == NUM_CONSTRAINTS and sum(env.hard_constraints) == 5
     assert env.obs_layout["projected_gravity"] == (0, 3)
     assert env.obs_layout["target_orientation_wxyz"] == (257, 261)
     assert sum(e - s for s, e in env.obs_layout.values()) == 261
@@ -60,7 +63,7 @@ def test_reset_and_step_shapes_dtypes_and_info():
         assert truncated.shape == (N,) and truncated.dtype == np.bool_
         assert not (terminated & truncated).any()
         v = info["violations"]
-        assert v.shape == (N, 12) and v.dtype == np.float32 and (v >= 0).all()
+        assert v.shape == (N, NUM_CONSTRAINTS) and v.dtype == np.float32 and (v >= 0).all()
         done = terminated | truncated
         assert ("episode" in info) == bool(done.any())
         if done.any():
@@ -78,7 +81,7 @@ def test_reset_and_step_shapes_dtypes_and_info():
             assert (ep["target_distance"][mask] <= 1.2 + 1e-5).all()
             terms = sum(ep[f"reward_{name}"] for name in env.reward_terms)
             np.testing.assert_allclose(ep["r"], terms, rtol=1e-5)
-            assert ep["violation_steps"].shape == (N, 12)
+            assert ep["violation_steps"].shape == (N, NUM_CONSTRAINTS)
             assert (ep["violation_steps"] <= ep["l"][:, None]).all()
     assert ended >= N, "every env reaches the 20-step time limit within 25 steps"
 
@@ -197,7 +200,7 @@ def test_python_stepping_matches_the_rust_loop_bit_for_bit():
     rng = np.random.default_rng(2)
     actions = random_actions(rng, (30, N, 18), scale=1.0)
     r_obs0, r_obs, r_rew, r_term, r_trunc, r_viol = _lunar_cat.rust_rollout(actions, config=SHORT, seed=5)
-    assert r_obs.shape == (30, N, 261) and r_viol.shape == (30, N, 12)
+    assert r_obs.shape == (30, N, 261) and r_viol.shape == (30, N, NUM_CONSTRAINTS)
     assert (r_term | r_trunc).sum() >= N, "episodes end (and auto-reset) within the 30 steps"
 
     env = lunar_cat.VecEnv(config=SHORT, num_envs=N, seed=5)

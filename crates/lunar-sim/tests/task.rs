@@ -6,8 +6,8 @@ use lunar_sim::config::NUM_JOINTS;
 use lunar_sim::env::EnvPool;
 use lunar_sim::task::command::{rotation_angle, RangeCurriculum};
 use lunar_sim::task::constraint::{
-    violations, ConstraintConfig, ConstraintInputs, JointLimits, CONSTRAINT_NAMES, NUM_CONSTRAINTS,
-    SPEC_CONSTRAINTS,
+    violations, ConstraintConfig, ConstraintInputs, JointLimits, CONSTRAINT_NAMES, HARD,
+    NUM_CONSTRAINTS, SPEC_CONSTRAINTS,
 };
 use lunar_sim::task::reward::{
     action_rate_reward, approach_reward, base_gate, calf_clearance_reward, heading_reward,
@@ -456,6 +456,7 @@ fn nominal() -> ConstraintInputs {
         foot_forces: [7.0; 4],
         peak_foot_force: 7.0,
         calf_clearance: 0.05,
+        base_distance: 1.0,
         ..ConstraintInputs::default()
     }
 }
@@ -464,6 +465,7 @@ fn nominal() -> ConstraintInputs {
 fn each_constraint_is_zero_when_satisfied_and_measures_its_excess() {
     let cfg = ConstraintConfig {
         min_calf_clearance: 0.02,
+        stance_foot_force_radius: 0.2,
         ..ConstraintConfig::default()
     };
     let w = 28.0; // weight, N
@@ -471,12 +473,7 @@ fn each_constraint_is_zero_when_satisfied_and_measures_its_excess() {
         violations(&nominal(), &limits(), &cfg, w),
         [0.0; NUM_CONSTRAINTS]
     );
-    let index = |name: &str| {
-        CONSTRAINT_NAMES
-            .iter()
-            .position(|n| *n == name)
-            .expect("name")
-    };
+    let index = index_of;
     let mut cases: Vec<(&str, ConstraintInputs, f32)> = Vec::new();
     let mut s = nominal();
     s.q[4] = 1.05; // soft range is ±0.95
@@ -514,11 +511,19 @@ fn each_constraint_is_zero_when_satisfied_and_measures_its_excess() {
     let mut s = nominal();
     s.calf_clearance = 0.005; // a calf 5 mm over the terrain, 15 mm under the limit
     cases.push(("calf_clearance", s, 0.015));
+    // The same uneven load with the base 0.1 m from its stance, inside the 0.2 m radius:
+    // SPEC's std reads it, and so does ours (the foot_force_std case above, 1 m off, is
+    // SPEC's alone).
+    let mut s = nominal();
+    s.foot_forces = [20.0, 0.0, 0.0, 0.0];
+    s.base_distance = 0.1;
+    cases.push(("stance_foot_force_std", s, 75f32.sqrt() - 0.25 * w));
     assert_eq!(cases.len(), NUM_CONSTRAINTS);
     for (name, s, expected) in cases {
         let c = violations(&s, &limits(), &cfg, w);
+        let also = |k: usize| name == "stance_foot_force_std" && k == index("foot_force_std");
         for (k, v) in c.iter().enumerate() {
-            if k == index(name) {
+            if k == index(name) || also(k) {
                 assert!(
                     close(*v, expected, 1e-5),
                     "{name}: {v}, expected {expected}"
@@ -564,6 +569,50 @@ fn the_calf_clearance_constraint_is_off_by_default_and_not_one_of_the_specs() {
 }
 
 #[test]
+fn the_stance_foot_force_constraint_reads_only_near_the_stance_and_is_off_by_default() {
+    let k = index_of("stance_foot_force_std");
+    assert!(k >= SPEC_CONSTRAINTS, "ours, after SPEC's");
+    assert!(!HARD[k], "soft");
+    let w = 28.0;
+    let mut s = nominal();
+    // Two feet loaded, one more than the other: mean 8 N, deviations 10, 6, −8, −8, so
+    // the variance is 264/4 = 66 N² and the std √66 ≈ 8.12 N, over the limit 0.25·28 = 7 N.
+    s.foot_forces = [18.0, 14.0, 0.0, 0.0];
+    let excess = 66f32.sqrt() - 7.0;
+    s.base_distance = 0.3;
+    let off = ConstraintConfig::default();
+    assert_eq!(violations(&s, &limits(), &off, w)[k], 0.0, "off by default");
+    let on = ConstraintConfig {
+        stance_foot_force_radius: 0.3,
+        ..off
+    };
+    // At the radius it reads (inclusive), 1 mm beyond it not; SPEC's reads both.
+    let c = violations(&s, &limits(), &on, w);
+    assert!(close(c[k], excess, 1e-5), "{} against {excess}", c[k]);
+    s.base_distance = 0.301;
+    let c = violations(&s, &limits(), &on, w);
+    assert_eq!(c[k], 0.0);
+    assert!(close(c[index_of("foot_force_std")], excess, 1e-5));
+    for radius in [-0.1, 2.5] {
+        let bad = ConstraintConfig {
+            stance_foot_force_radius: radius,
+            ..on.clone()
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .contains("stance_foot_force_radius"));
+    }
+}
+
+fn index_of(name: &str) -> usize {
+    CONSTRAINT_NAMES
+        .iter()
+        .position(|n| *n == name)
+        .expect("name")
+}
+
+#[test]
 fn relative_joint_limits_measure_each_joint_against_its_own_limit() {
     // Joint 0 has a nominal torque of 16 N·m (0.8 × 20) and a speed limit of 10 rad/s;
     // joint 17 a nominal torque of 1.2 N·m (0.8 × 1.5) and 2 rad/s.
@@ -603,12 +652,7 @@ fn zero_actions(n: usize) -> Vec<f32> {
 #[test]
 fn upside_down_trunk_down_and_hops_trigger_the_hard_constraints() {
     let mut p = pool(flat_task(), 3);
-    let idx = |name: &str| {
-        CONSTRAINT_NAMES
-            .iter()
-            .position(|n| *n == name)
-            .expect("name")
-    };
+    let idx = index_of;
     // Env 0 upside down on the ground; env 1 trunk resting on the ground; env 2 flying up.
     {
         let envs = p.envs_mut();
@@ -2201,4 +2245,39 @@ fn calf_clearance_constraint_reads_the_worlds_calves_ahead_with_a_lookahead() {
     let (_, c, now, ahead) = calf_constraint_after_a_step(0.05);
     assert!(ahead < now, "ahead {ahead} now {now}");
     assert!(close(c, 0.1 - ahead, 1e-6), "{c} against {}", 0.1 - ahead);
+}
+
+#[test]
+fn stance_foot_force_constraint_reads_the_envs_std_within_the_radius() {
+    // A std limit of 0.02 m·g, broken by the robot settling from its spawn height on most
+    // steps; within 2 m (every base of a flat task's first steps) ours reads SPEC's
+    // column, within 0.1 mm (no base) it reads 0, and off it reads 0.
+    let (ffs, ours) = (
+        index_of("foot_force_std"),
+        index_of("stance_foot_force_std"),
+    );
+    let mut broken = 0;
+    for radius in [2.0, 1e-4, 0.0] {
+        let mut cfg = flat_task();
+        cfg.constraints.max_foot_force_std = 0.02;
+        cfg.constraints.stance_foot_force_radius = radius;
+        let mut p = pool(cfg, 2);
+        for _ in 0..20 {
+            p.step(&zero_actions(2)).expect("steps");
+            for e in 0..2 {
+                let d = p.envs()[e].base_distance(p.shared());
+                let row = &p.violations()[e * NUM_CONSTRAINTS..(e + 1) * NUM_CONSTRAINTS];
+                if radius > 0.0 && d <= radius {
+                    assert_eq!(row[ours], row[ffs], "base {d} m from its stance");
+                    broken += usize::from(row[ffs] > 0.0);
+                } else {
+                    assert_eq!(row[ours], 0.0, "base {d} m off, radius {radius}");
+                }
+            }
+        }
+    }
+    assert!(
+        broken > 0,
+        "the std was never over its limit within the radius"
+    );
 }

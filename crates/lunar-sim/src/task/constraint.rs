@@ -1,5 +1,6 @@
-//! The 11 constraints of SPEC §5, and one of ours (the calves' clearance, off unless
-//! configured), as raw violations c ≥ 0 (0 when satisfied).
+//! The 11 constraints of SPEC §5, and two of ours (the calves' clearance, and the
+//! foot-force std at the stance; each off unless configured), as raw violations c ≥ 0
+//! (0 when satisfied).
 //!
 //! The environment only reports violations; turning them into termination
 //! probabilities (CaT) is the trainer's job. Hard constraints (p = 1) also end
@@ -15,8 +16,8 @@ use crate::config::{NUM_FEET, NUM_JOINTS};
 /// limit is set.
 pub const SPEC_CONSTRAINTS: usize = 11;
 
-/// Number of constraints: SPEC §5's [`SPEC_CONSTRAINTS`], then one of ours.
-pub const NUM_CONSTRAINTS: usize = SPEC_CONSTRAINTS + 1;
+/// Number of constraints: SPEC §5's [`SPEC_CONSTRAINTS`], then two of ours.
+pub const NUM_CONSTRAINTS: usize = SPEC_CONSTRAINTS + 2;
 
 /// Constraint names in the column order of the violation buffer.
 pub const CONSTRAINT_NAMES: [&str; NUM_CONSTRAINTS] = [
@@ -32,11 +33,12 @@ pub const CONSTRAINT_NAMES: [&str; NUM_CONSTRAINTS] = [
     "max_height",
     "foot_impact",
     "calf_clearance",
+    "stance_foot_force_std",
 ];
 
 /// Which constraints are hard (p = 1): they terminate and reset the episode.
 pub const HARD: [bool; NUM_CONSTRAINTS] = [
-    false, false, false, false, false, false, true, true, true, true, true, false,
+    false, false, false, false, false, false, true, true, true, true, true, false, false,
 ];
 
 /// CaT termination probabilities (p_min, p_max) per constraint, SPEC §5.
@@ -52,6 +54,7 @@ pub const P_RANGE: [(f32, f32); NUM_CONSTRAINTS] = [
     (1.0, 1.0),
     (1.0, 1.0),
     (1.0, 1.0),
+    (0.05, 0.25),
     (0.05, 0.25),
 ];
 
@@ -104,6 +107,15 @@ pub struct ConstraintConfig {
     /// rolled, ending more episodes (§43): a calf over a landing foot is stopped by it, and
     /// the straight line ahead does not know that.
     pub calf_clearance_lookahead: f32,
+    /// The horizontal distance of the base from its stance point within which the soft
+    /// `stance_foot_force_std` constraint reads the foot-force std against
+    /// `max_foot_force_std`, m; 0, the default, turns it off (c = 0). Not one of SPEC §5's:
+    /// SPEC's `foot_force_std` reads everywhere, and this is the same excess read only
+    /// near the stance. Why: as a CaT constraint everywhere the std stopped the walk to
+    /// the far targets (a trot loads two feet at a time), and as a penalty the policy
+    /// still sets its feet down on one step in six while its base stands at the target
+    /// (TRAINING_LOG §43); here the walk keeps its trot and the stance is asked to stand.
+    pub stance_foot_force_radius: f32,
 }
 
 impl Default for ConstraintConfig {
@@ -121,6 +133,7 @@ impl Default for ConstraintConfig {
             relative_joint_limits: false,
             min_calf_clearance: 0.0,
             calf_clearance_lookahead: 0.0,
+            stance_foot_force_radius: 0.0,
         }
     }
 }
@@ -151,6 +164,11 @@ impl ConstraintConfig {
         if !(0.0..=0.1).contains(&self.calf_clearance_lookahead) {
             return Err(
                 "constraints.calf_clearance_lookahead must be in 0..=0.1 s (0 is now only)".into(),
+            );
+        }
+        if !(0.0..=2.0).contains(&self.stance_foot_force_radius) {
+            return Err(
+                "constraints.stance_foot_force_radius must be in 0..=2 m (0 is off)".into(),
             );
         }
         Ok(())
@@ -185,6 +203,9 @@ pub struct ConstraintInputs {
     /// ([`crate::world::World::calf_clearances_within`]); only read when
     /// `min_calf_clearance` > 0, so the env may leave it at infinity otherwise.
     pub calf_clearance: f32,
+    /// Horizontal distance of the base from its stance point, m (the rewards' d_base);
+    /// only read when `stance_foot_force_radius` > 0.
+    pub base_distance: f32,
 }
 
 /// Per-joint limits the constraints compare against.
@@ -263,13 +284,16 @@ pub fn violations(
         .map(|f| (f - mean) * (f - mean))
         .sum::<f32>()
         / NUM_FEET as f32;
+    let foot_force_std = (var.sqrt() - cfg.max_foot_force_std * weight).max(0.0);
+    let near_stance =
+        cfg.stance_foot_force_radius > 0.0 && s.base_distance <= cfg.stance_foot_force_radius;
     [
         joint_position,
         joint_velocity,
         joint_torque,
         (speed - cfg.max_base_speed).max(0.0),
         (tilt - cfg.max_base_tilt).max(0.0),
-        (var.sqrt() - cfg.max_foot_force_std * weight).max(0.0),
+        foot_force_std,
         s.body_contact_force.max(0.0),
         (s.tilt - cfg.fall_tilt).max(0.0),
         (cfg.min_height - s.height).max(0.0),
@@ -280,5 +304,6 @@ pub fn violations(
         } else {
             0.0
         },
+        if near_stance { foot_force_std } else { 0.0 },
     ]
 }

@@ -1290,6 +1290,11 @@ impl Env {
             } else {
                 f32::INFINITY
             },
+            base_distance: if cfg.constraints.stance_foot_force_radius > 0.0 {
+                self.base_distance(shared)
+            } else {
+                f32::INFINITY
+            },
         };
         let violations = violations(&inputs, &shared.limits, &cfg.constraints, shared.weight);
         let (pos_err, rot_err) = self.ee_errors();
