@@ -473,7 +473,6 @@ fn each_constraint_is_zero_when_satisfied_and_measures_its_excess() {
         violations(&nominal(), &limits(), &cfg, w),
         [0.0; NUM_CONSTRAINTS]
     );
-    let index = index_of;
     let mut cases: Vec<(&str, ConstraintInputs, f32)> = Vec::new();
     let mut s = nominal();
     s.q[4] = 1.05; // soft range is ±0.95
@@ -521,9 +520,9 @@ fn each_constraint_is_zero_when_satisfied_and_measures_its_excess() {
     assert_eq!(cases.len(), NUM_CONSTRAINTS);
     for (name, s, expected) in cases {
         let c = violations(&s, &limits(), &cfg, w);
-        let also = |k: usize| name == "stance_foot_force_std" && k == index("foot_force_std");
+        let also = |k: usize| name == "stance_foot_force_std" && k == index_of("foot_force_std");
         for (k, v) in c.iter().enumerate() {
-            if k == index(name) || also(k) {
+            if k == index_of(name) || also(k) {
                 assert!(
                     close(*v, expected, 1e-5),
                     "{name}: {v}, expected {expected}"
@@ -652,7 +651,6 @@ fn zero_actions(n: usize) -> Vec<f32> {
 #[test]
 fn upside_down_trunk_down_and_hops_trigger_the_hard_constraints() {
     let mut p = pool(flat_task(), 3);
-    let idx = index_of;
     // Env 0 upside down on the ground; env 1 trunk resting on the ground; env 2 flying up.
     {
         let envs = p.envs_mut();
@@ -673,7 +671,7 @@ fn upside_down_trunk_down_and_hops_trigger_the_hard_constraints() {
     }
     p.step(&zero_actions(3)).expect("steps");
     let v = p.violations();
-    let row = |e: usize, name: &str| v[e * NUM_CONSTRAINTS + idx(name)];
+    let row = |e: usize, name: &str| v[e * NUM_CONSTRAINTS + index_of(name)];
     assert!(
         row(0, "fall") > 0.0 && row(0, "body_contact") > 0.0,
         "upside down: {:?}",
@@ -2250,8 +2248,9 @@ fn calf_clearance_constraint_reads_the_worlds_calves_ahead_with_a_lookahead() {
 #[test]
 fn stance_foot_force_constraint_reads_the_envs_std_within_the_radius() {
     // A std limit of 0.02 m·g, broken by the robot settling from its spawn height on most
-    // steps; within 2 m (every base of a flat task's first steps) ours reads SPEC's
-    // column, within 0.1 mm (no base) it reads 0, and off it reads 0.
+    // steps (34 of the 40 within 2 m, measured); within 2 m (every base of a flat task's
+    // first steps) ours reads SPEC's column, within 0.1 mm (no base) it reads 0, and off
+    // it reads 0.
     let (ffs, ours) = (
         index_of("foot_force_std"),
         index_of("stance_foot_force_std"),
