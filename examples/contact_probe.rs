@@ -172,9 +172,9 @@ fn main() {
         .world()
         .template()
         .model
-        .links
-        .iter()
-        .map(|l| l.name.clone())
+        .link_names()
+        .into_iter()
+        .map(String::from)
         .collect();
     let calves = ["FL", "FR", "RL", "RR"].map(|leg| {
         links

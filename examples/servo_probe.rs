@@ -113,14 +113,7 @@ fn main() {
     println!("\nepisodes ended early, by the first link to touch the terrain (none: another hard constraint)");
     // The robot's link names, in `RobotModel::links` order, from a one-env pool.
     let pool = EnvPool::new(task, 1, SEED).unwrap_or_else(|e| panic!("{e}"));
-    let links: Vec<&str> = pool.envs()[0]
-        .world()
-        .template()
-        .model
-        .links
-        .iter()
-        .map(|l| l.name.as_str())
-        .collect();
+    let links = pool.envs()[0].world().template().model.link_names();
     for (name, infos) in &cases {
         let mut tally: BTreeMap<&str, usize> = BTreeMap::new();
         for e in infos.iter().filter(|e| e.terminated) {

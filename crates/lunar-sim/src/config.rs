@@ -114,6 +114,12 @@ pub struct RobotConfig {
     pub default_q: [f32; NUM_JOINTS],
     /// Height of the base (root COM) above the ground at spawn, m.
     pub spawn_height: f32,
+    /// Least distance, m, from any link but a foot to the terrain at spawn; a drawn
+    /// spawn point closer than this moves to the nearest point of a fixed spiral
+    /// around it that is clear (0 = off: the drawn point). Why: with a calf on or
+    /// within 2 cm of a rock at the start, 13 of 14 protocol episodes ended early
+    /// (TRAINING_LOG §45); 0.025 is the calf-clearance constraint's limit.
+    pub spawn_clearance: f32,
     /// Coulomb friction coefficient of the feet (the terrain passes it through unchanged).
     pub foot_friction: f32,
     /// Friction coefficient of every other robot collider.
@@ -169,6 +175,7 @@ impl Default for RobotConfig {
             velocity_limit,
             default_q,
             spawn_height: 0.35,
+            spawn_clearance: 0.025,
             foot_friction: 0.8,
             body_friction: 0.5,
             joint_limit_softness: (1000.0, 1.0),
@@ -215,6 +222,9 @@ impl RobotConfig {
         }
         if !(self.spawn_height > 0.0 && self.foot_friction >= 0.0 && self.body_friction >= 0.0) {
             return Err("robot: spawn_height must be > 0 and frictions >= 0".into());
+        }
+        if !(0.0..=0.2).contains(&self.spawn_clearance) {
+            return Err("robot.spawn_clearance must be within 0..=0.2 m".into());
         }
         let (freq, ratio) = self.joint_limit_softness;
         if !(freq > 0.0 && ratio > 0.0) {

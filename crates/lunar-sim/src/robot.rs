@@ -99,6 +99,13 @@ pub struct RobotModel {
     pub arm_chain: ArmChain,
 }
 
+impl RobotModel {
+    /// The links' URDF names, in [`RobotModel::links`] order (what a link index names).
+    pub fn link_names(&self) -> Vec<&str> {
+        self.links.iter().map(|l| l.name.as_str()).collect()
+    }
+}
+
 /// Parses the URDF text and inserts the robot into a fresh [`PhysicsState`].
 ///
 /// Applies what the loader leaves out: armature and damping per DoF (the free

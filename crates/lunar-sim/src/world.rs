@@ -30,6 +30,14 @@ pub const SCAN_NY: usize = 11;
 /// Spacing of the scan grid, m.
 pub const SCAN_SPACING: f32 = 0.1;
 
+/// Points of the spawn search's spiral after the drawn one ([`World::spawn_state`]).
+pub const SPAWN_SEARCH_POINTS: usize = 64;
+/// Distance of the spawn search's last point from the drawn one, m: 64 points fill a
+/// disc of this radius about 9 cm apart.
+pub const SPAWN_SEARCH_RADIUS: f32 = 0.4;
+/// The golden angle, rad: the turn between neighbouring points of a sunflower spiral.
+const GOLDEN_ANGLE: f32 = 2.399_963;
+
 /// Everything that worlds of one pool share: built once, read-only afterwards.
 pub struct WorldTemplate {
     /// The configuration it was built from.
@@ -226,13 +234,51 @@ impl World {
         s
     }
 
-    /// World position of a foot sphere's centre, from its body's current pose
-    /// (collider poses are only refreshed by a step).
-    fn foot_centre(&self, foot: ColliderHandle) -> Vector {
-        let c = &self.state.colliders[foot];
-        let body = c.parent().expect("feet are attached to the calves");
+    /// The spawn at (x, y) with heading `yaw` (rad): [`World::default_state`] there if
+    /// every link but the feet is `robot.spawn_clearance` (m) clear of the terrain,
+    /// else at the first point of a fixed sunflower spiral around (x, y) (up to
+    /// [`SPAWN_SEARCH_RADIUS`] away) that is, else at the clearest point tried. The
+    /// spiral draws no random numbers, so every other episode stays as it was. Resets
+    /// this world (to the returned state's pose, at rest).
+    pub fn spawn_state(&mut self, x: f32, y: f32, yaw: f32) -> RobotState {
+        let need = self.template.config.robot.spawn_clearance;
+        let mut best: Option<(f32, RobotState)> = None;
+        for k in 0..=SPAWN_SEARCH_POINTS {
+            let radius = SPAWN_SEARCH_RADIUS * (k as f32 / SPAWN_SEARCH_POINTS as f32).sqrt();
+            let angle = k as f32 * GOLDEN_ANGLE;
+            let s = self.default_state(x + radius * angle.cos(), y + radius * angle.sin(), yaw);
+            self.reset(&s);
+            if need == 0.0 {
+                return s;
+            }
+            let (clearance, _) = self.body_clearance(need);
+            if clearance >= need {
+                return s;
+            }
+            if best.as_ref().is_none_or(|(c, _)| clearance > *c) {
+                best = Some((clearance, s));
+            }
+        }
+        let (_, s) = best.expect("the spiral tries at least the drawn point");
+        self.reset(&s);
+        s
+    }
+
+    /// World pose of a robot collider, from its body's current pose. Why: Rapier places
+    /// colliders only in a step, so after a reset theirs are the template's until the
+    /// next one.
+    fn collider_pose(&self, handle: ColliderHandle) -> Pose {
+        let c = &self.state.colliders[handle];
+        let body = c
+            .parent()
+            .expect("robot colliders are attached to their links");
         let local = c.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
-        (*self.state.bodies[body].position() * local).translation
+        *self.state.bodies[body].position() * local
+    }
+
+    /// World position of a foot sphere's centre.
+    fn foot_centre(&self, foot: ColliderHandle) -> Vector {
+        self.collider_pose(foot).translation
     }
 
     /// World positions of the four foot-sphere centres, m (FL, FR, RL, RR).
@@ -505,12 +551,9 @@ impl World {
             .shape()
             .as_cylinder()
             .expect("calf_cylinders holds cylinders only");
-        // From the body's pose, not `collider.position()`: Rapier places colliders only
-        // in a step, so after a reset theirs are the template's until the next one.
         let body = collider.parent().expect("a calf cylinder is on its link");
         let body = &self.state.bodies[body];
-        let local = collider.position_wrt_parent().copied().unwrap_or_default();
-        let pose = *body.position() * local;
+        let pose = self.collider_pose(handle);
         let axis = pose.rotation * Vector::Y;
         let rim = cylinder.radius * (1.0 - axis.z * axis.z).max(0.0).sqrt();
         let ground = &self.template.ground;
@@ -522,6 +565,40 @@ impl World {
                 clearance(p).min(clearance(p + body.velocity_at_point(p) * lookahead))
             })
             .fold(f32::INFINITY, f32::min)
+    }
+
+    /// The least distance, m, from any collider other than a foot to the terrain
+    /// (negative when it is in the terrain, by its depth while that is shallow: a
+    /// terrain triangle has no inside, so a link sunk past half its own thickness may
+    /// read as pushed out below; one wholly under it reads its centre's depth), with the index
+    /// (into `RobotModel::links`) of its link; `f32::INFINITY` and link 0 when none is
+    /// within `range` (m). From the bodies' poses, so it is right after a reset too.
+    /// Why: the spawn sets the feet down and must also keep the rest of the robot off
+    /// the terrain (TRAINING_LOG §45).
+    pub fn body_clearance(&self, range: f32) -> (f32, usize) {
+        let ground = &self.template.ground;
+        let mut least = (f32::INFINITY, 0);
+        for (handle, link) in &self.template.model.body_colliders {
+            let pose = self.collider_pose(*handle);
+            let contact = rapier3d::parry::query::contact(
+                &pose,
+                self.state.colliders[*handle].shape(),
+                &ground.pose(),
+                ground.shape().as_ref(),
+                range,
+            )
+            .expect("parry answers contact queries between primitives and a heightfield");
+            // A collider wholly under the surface touches no triangle: its centre's
+            // height over the terrain tells (negative).
+            let p = pose.translation;
+            let buried = Some(p.z - ground.height_at(p.x, p.y)).filter(|h| *h < 0.0);
+            for dist in contact.map(|c| c.dist).into_iter().chain(buried) {
+                if dist < least.0 {
+                    least = (dist, *link);
+                }
+            }
+        }
+        least
     }
 
     /// World pose of the end-effector frame (between the gripper's finger pads).

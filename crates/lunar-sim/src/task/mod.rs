@@ -986,8 +986,8 @@ impl Env {
         let yaw = self
             .rng
             .random_range(-std::f32::consts::PI..std::f32::consts::PI);
-        let state = self.world.default_state(x, y, yaw);
-        self.world.reset(&state);
+        let state = self.world.spawn_state(x, y, yaw);
+        let (x, y) = (state.base_position.x, state.base_position.y);
         if dr.enabled {
             self.mass_scale = 1.0 + self.rng.random_range(-1.0..=1.0) * dr.mass_fraction;
             self.foot_friction = self
