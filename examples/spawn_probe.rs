@@ -21,7 +21,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let path = args
         .get(1)
-        .expect("usage: spawn_probe POLICY_FILE [N] [SEED]");
+        .expect("usage: spawn_probe POLICY_FILE [N] [SEED] [SPAWN_CLEARANCE]");
     let envs: usize = args
         .get(2)
         .map_or(4096, |s| s.parse().expect("N is a count"));

@@ -42,8 +42,8 @@ fn spawn_points(world: &World) -> Vec<(f32, f32, f32)> {
 }
 
 /// The name of link `link` (index into `RobotModel::links`).
-fn link_name(world: &World, link: usize) -> String {
-    world.template().model.links[link].name.clone()
+fn link_name(world: &World, link: usize) -> &str {
+    world.template().model.link_names()[link]
 }
 
 #[test]
