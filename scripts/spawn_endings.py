@@ -49,6 +49,8 @@ def main() -> None:
     print(f"all {len(eps)}: {sum(e['terminated'] for e in eps)} ended, {everywhere} in the first second")
     if len(sys.argv) == 4:
         other = episodes(sys.argv[3])
+        if len(other) != len(eps):
+            sys.exit(f"{len(eps)} episodes against {len(other)}: not the same envs")
         differ = [i for i in range(len(eps)) if eps[i] != other[i]]
         print(f"{len(differ)} episodes differ between the reports:")
         for i in differ:

@@ -242,15 +242,17 @@ impl World {
     /// this world (to the returned state's pose, at rest).
     pub fn spawn_state(&mut self, x: f32, y: f32, yaw: f32) -> RobotState {
         let need = self.template.config.robot.spawn_clearance;
+        if need == 0.0 {
+            let s = self.default_state(x, y, yaw);
+            self.reset(&s);
+            return s;
+        }
         let mut best: Option<(f32, RobotState)> = None;
         for k in 0..=SPAWN_SEARCH_POINTS {
             let radius = SPAWN_SEARCH_RADIUS * (k as f32 / SPAWN_SEARCH_POINTS as f32).sqrt();
             let angle = k as f32 * GOLDEN_ANGLE;
             let s = self.default_state(x + radius * angle.cos(), y + radius * angle.sin(), yaw);
             self.reset(&s);
-            if need == 0.0 {
-                return s;
-            }
             let (clearance, _) = self.body_clearance(need);
             if clearance >= need {
                 return s;
