@@ -4,7 +4,12 @@
 //! each policy step (what the `foot_force_std` constraint reads) and averaged over
 //! the policy step's physics steps. A third column bins the last physics step of
 //! the policy steps on which the base stood still (speed under 0.05 m/s), to tell a
-//! gait's uneven load from a stance's.
+//! gait's uneven load from a stance's. A fourth bins those on which the task's
+//! stance hold held the legs (`leg_hold_error`; empty when it is off). Last, the
+//! steps over the policy's `max_foot_force_std` (0.5 m·g in the `cpu` presets) by the
+//! number of feet in contact, with their summed foot force: a std over 0.5 m·g needs
+//! more than 1.15 m·g on the feet, so it tells a landing's impact from a stance's
+//! uneven load (and the share of steps with no foot on the terrain, in flight).
 //!
 //! `cargo run --release --example foot_force_probe -- models/lunar-cpu/policy.safetensors`
 //!
@@ -46,6 +51,7 @@ fn main() {
     let (mut policy, mut task) =
         load_lunar_policy(Path::new(path), ENVS).unwrap_or_else(|e| panic!("{e}"));
     let decimation = task.decimation;
+    let limit = task.constraints.max_foot_force_std;
     task.decimation = 1;
     let mut pool = EnvPool::new(task, ENVS, 7).unwrap_or_else(|e| panic!("{e}"));
     pool.reset();
@@ -53,6 +59,10 @@ fn main() {
     let mut last_hist = [0usize; BINS];
     let mut mean_hist = [0usize; BINS];
     let mut still_hist = [0usize; BINS];
+    let mut held_hist = [0usize; BINS];
+    // Over the limit, by feet in contact (0..=4): steps and summed force, N.
+    let mut over_by_feet = [(0usize, 0f64); 5];
+    let mut airborne = 0usize;
     for _ in 0..POLICY_STEPS {
         let action = if hold {
             vec![0.0; ENVS * lunar_sim::task::ACTION_DIM]
@@ -76,6 +86,16 @@ fn main() {
             if env.world().base_linvel().length() < STILL_SPEED {
                 still_hist[last] += 1;
             }
+            if env.legs_held() {
+                held_hist[last] += 1;
+            }
+            let forces = env.world().foot_forces();
+            airborne += forces.iter().all(|f| *f <= 0.0) as usize;
+            if std_of_four(forces) > limit * weight {
+                let feet = forces.iter().filter(|f| **f > 0.0).count();
+                over_by_feet[feet].0 += 1;
+                over_by_feet[feet].1 += forces.iter().sum::<f32>() as f64;
+            }
         }
     }
     let total = (ENVS * POLICY_STEPS) as f64;
@@ -85,7 +105,14 @@ fn main() {
         "standing (base under {STILL_SPEED} m/s): {:.1} % of the policy steps",
         100.0 * still / total
     );
-    println!("foot-force std (m·g) | last physics step | policy-step mean | last, standing");
+    let held = held_hist.iter().sum::<usize>() as f64;
+    println!(
+        "legs held (leg_hold_error): {:.1} % of the policy steps",
+        100.0 * held / total
+    );
+    println!(
+        "foot-force std (m·g) | last physics step | policy-step mean | last, standing | last, held"
+    );
     for b in 0..BINS {
         let upper = if b + 1 == BINS {
             "∞".to_string()
@@ -93,11 +120,24 @@ fn main() {
             format!("{:.2}", (b + 1) as f32 * BIN)
         };
         println!(
-            "{:.2}–{upper} | {:.2} % | {:.2} % | {:.2} %",
+            "{:.2}–{upper} | {:.2} % | {:.2} % | {:.2} % | {:.2} %",
             b as f32 * BIN,
             100.0 * last_hist[b] as f64 / total,
             100.0 * mean_hist[b] as f64 / total,
-            100.0 * still_hist[b] as f64 / still.max(1.0)
+            100.0 * still_hist[b] as f64 / still.max(1.0),
+            100.0 * held_hist[b] as f64 / held.max(1.0)
+        );
+    }
+    println!(
+        "no foot on the terrain: {:.2} % of the policy steps",
+        100.0 * airborne as f64 / total
+    );
+    println!("over {limit} m·g, by feet in contact | share of the policy steps | mean summed foot force (m·g)");
+    for (feet, (n, sum)) in over_by_feet.iter().enumerate() {
+        println!(
+            "{feet} | {:.2} % | {:.2}",
+            100.0 * *n as f64 / total,
+            sum / (*n).max(1) as f64 / weight as f64
         );
     }
 }

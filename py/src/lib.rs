@@ -338,7 +338,8 @@ impl VecEnv {
         self.config.episode_steps()
     }
 
-    /// The 12 constraint names (SPEC §5's 11, then `calf_clearance`), in the column order
+    /// The 13 constraint names (SPEC §5's 11, then `calf_clearance` and
+    /// `stance_foot_force_std`, ours), in the column order
     /// of `info["violations"]`.
     #[getter]
     fn constraint_names(&self) -> Vec<&'static str> {

@@ -11,8 +11,8 @@ use lunar_sim::task::constraint::{
 };
 use lunar_sim::task::reward::{
     action_rate_reward, approach_reward, base_gate, calf_clearance_reward, heading_reward,
-    joint_power, orientation_reward, pose_reward, position_reward, power_reward, task_reward,
-    GateForm, RewardConfig, SigmaSchedule,
+    joint_power, orientation_reward, pose_reward, position_reward, power_reward, support_reward,
+    task_reward, GateForm, RewardConfig, SigmaSchedule,
 };
 use lunar_sim::task::{
     wrap_angle, EpisodeInfo, TaskConfig, ACTION_DIM, EE_ERROR_LAYOUT, OBS_DIM, OBS_LAYOUT,
@@ -2199,6 +2199,45 @@ fn calf_clearance_term_reads_the_worlds_calves() {
     println!("standing calf clearances, m: {clearances:?}");
 }
 
+#[test]
+fn support_term_by_hand() {
+    assert_eq!(
+        RewardConfig::default().support_weight,
+        0.0,
+        "off by default"
+    );
+    assert_eq!(support_reward(&[0.0; 4]), 0.0, "in flight");
+    assert_eq!(support_reward(&[0.0, 3.5, 0.0, 0.0]), 1.0, "one foot down");
+    assert_eq!(support_reward(&[9.0, 8.0, 7.0, 6.0]), 1.0, "four feet down");
+}
+
+#[test]
+fn support_term_reads_the_worlds_feet() {
+    let mut cfg = flat_task();
+    cfg.randomization.max_action_delay = 0.0;
+    cfg.reward.support_weight = 0.7;
+    let mut p = pool(cfg, 1);
+    // Standing for 0.5 s, the feet push on the ground: the whole weight is paid.
+    for _ in 0..50 {
+        p.step(&zero_actions(1)).expect("steps");
+    }
+    let support = |p: &EnvPool| {
+        let env = &p.envs()[0];
+        let (pos, rot) = env.ee_errors();
+        env.reward_terms(p.shared(), pos, rot).support
+    };
+    assert!(p.envs()[0].world().foot_forces().iter().all(|f| *f > 0.0));
+    assert_eq!(support(&p), 0.7);
+    // Lifted 0.5 m into the air, no foot touches: nothing is paid.
+    let world = p.envs_mut()[0].world_mut();
+    let mut state = world.robot_state();
+    state.base_position.z += 0.5;
+    world.reset(&state);
+    world.step();
+    assert!(p.envs()[0].world().foot_forces().iter().all(|f| *f == 0.0));
+    assert_eq!(support(&p), 0.0);
+}
+
 /// One step of a flat task with the calf-clearance limit at 0.1 m (above every standing
 /// calf's clearance, 5.4 and 6.6 cm, the test above) read `lookahead` s ahead: the pool
 /// after it, the constraint's c, and the lowest calf's clearance now and `lookahead` ahead.
@@ -2279,4 +2318,134 @@ fn stance_foot_force_constraint_reads_the_envs_std_within_the_radius() {
         broken > 0,
         "the std was never over its limit within the radius"
     );
+}
+
+/// The legs' PD targets, rad, after one policy step of every leg action at 1, on a robot
+/// that first stood 0.5 s on flat ground with its base then set moving at `push` (m/s) and
+/// its target `shift` (world frame, m) from its EE; and whether the stance hold held.
+fn leg_targets_after(hold: f32, shift: Vector, push: Vector) -> ([f32; 12], bool) {
+    let mut cfg = flat_task();
+    cfg.randomization.max_action_delay = 0.0;
+    cfg.leg_hold_error = hold;
+    let mut p = pool(cfg, 1);
+    for _ in 0..50 {
+        p.step(&zero_actions(1)).expect("steps");
+    }
+    let world = p.envs_mut()[0].world_mut();
+    let state = world.robot_state();
+    world.reset(&lunar_sim::world::RobotState {
+        base_linvel: state.base_linvel + push,
+        ..state
+    });
+    // A reset clears the contacts; a policy step of actions 0 finds them again.
+    p.step(&zero_actions(1)).expect("steps");
+    let env = &mut p.envs_mut()[0];
+    let ee = env.world().ee_pose();
+    env.set_target(Pose::from_parts(ee.translation + shift, ee.rotation));
+    let mut actions = zero_actions(1);
+    actions[..12].fill(1.0);
+    p.step(&actions).expect("steps");
+    let env = &p.envs()[0];
+    let targets = std::array::from_fn(|j| env.world().targets()[j]);
+    (targets, env.legs_held())
+}
+
+#[test]
+fn the_stance_hold_keeps_the_legs_still_at_the_target_and_lets_go_off_it() {
+    let default_q = TaskConfig::default().world.robot.default_q;
+    let scale = TaskConfig::default().action_scale_legs;
+    let stepped: [f32; 12] = std::array::from_fn(|j| default_q[j] + scale);
+    let still: [f32; 12] = std::array::from_fn(|j| default_q[j]);
+    let at = Vector::new(0.01, 0.0, 0.0);
+    let none = Vector::ZERO;
+    // Within 3 cm, four feet down and the base still: the legs keep the last step's
+    // targets (the default pose, actions 0), whatever the policy asks.
+    assert_eq!(leg_targets_after(0.03, at, none), (still, true));
+    // Off (0), 4 cm off, or with the base moving at 0.2 m/s, the policy's actions apply.
+    assert_eq!(leg_targets_after(0.0, at, none), (stepped, false));
+    assert_eq!(
+        leg_targets_after(0.03, Vector::new(0.04, 0.0, 0.0), none),
+        (stepped, false)
+    );
+    let pushed = leg_targets_after(0.03, at, Vector::new(0.2, 0.0, 0.0));
+    assert_eq!(pushed, (stepped, false));
+    for bad in [
+        TaskConfig {
+            leg_hold_error: 0.6,
+            ..TaskConfig::default()
+        },
+        TaskConfig {
+            leg_hold_relax_speed: -1.0,
+            ..TaskConfig::default()
+        },
+    ] {
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .contains("leg_hold_error must be in 0..=0.5 m"));
+    }
+}
+
+#[test]
+fn the_stance_hold_ends_once_the_ee_is_twice_its_distance_off() {
+    let mut cfg = flat_task();
+    cfg.randomization.max_action_delay = 0.0;
+    cfg.leg_hold_error = 0.03;
+    let mut p = pool(cfg.clone(), 1);
+    for _ in 0..50 {
+        p.step(&zero_actions(1)).expect("steps");
+    }
+    let ee = p.envs()[0].world().ee_pose();
+    let set = |p: &mut EnvPool, dx: f32| {
+        p.envs_mut()[0].set_target(Pose::from_parts(
+            ee.translation + Vector::new(dx, 0.0, 0.0),
+            ee.rotation,
+        ));
+    };
+    let mut actions = zero_actions(1);
+    actions[..12].fill(0.2);
+    set(&mut p, 0.0);
+    p.step(&zero_actions(1)).expect("steps");
+    assert!(p.envs()[0].legs_held(), "held at the target");
+    // 5 cm off is within twice 3 cm: still held; 7 cm is not.
+    set(&mut p, 0.05);
+    p.step(&actions).expect("steps");
+    assert!(p.envs()[0].legs_held(), "held 5 cm off");
+    set(&mut p, 0.07);
+    p.step(&actions).expect("steps");
+    let env = &p.envs()[0];
+    assert!(!env.legs_held(), "let go 7 cm off");
+    let q = cfg.world.robot.default_q[0] + cfg.action_scale_legs * 0.2;
+    assert!(close(env.world().targets()[0], q, 1e-6));
+}
+
+#[test]
+fn the_stance_hold_turns_the_held_legs_to_the_default_pose_at_its_speed() {
+    let mut cfg = flat_task();
+    cfg.randomization.max_action_delay = 0.0;
+    cfg.leg_hold_error = 0.03;
+    cfg.leg_hold_relax_speed = 1.0;
+    let mut p = pool(cfg.clone(), 1);
+    for _ in 0..50 {
+        p.step(&zero_actions(1)).expect("steps");
+    }
+    // Off the target the legs take the policy's 0.2 (0.05 rad from the default pose) ...
+    let ee = p.envs()[0].world().ee_pose();
+    let off = Vector::new(0.2, 0.0, 0.0);
+    p.envs_mut()[0].set_target(Pose::from_parts(ee.translation + off, ee.rotation));
+    let mut actions = zero_actions(1);
+    actions[..12].fill(0.2);
+    p.step(&actions).expect("steps");
+    assert!(!p.envs()[0].legs_held());
+    // ... then, held at the target, they turn back by 1 rad/s over the 0.01 s step.
+    let ee = p.envs()[0].world().ee_pose();
+    p.envs_mut()[0].set_target(ee);
+    p.step(&actions).expect("steps");
+    let env = &p.envs()[0];
+    assert!(env.legs_held(), "held at the target");
+    let legs = env.world().targets().iter().zip(&cfg.world.robot.default_q);
+    for (j, (target, default)) in legs.take(12).enumerate() {
+        let offset = target - default;
+        assert!(close(offset, 0.05 - 0.01, 1e-6), "joint {j}: {offset}");
+    }
 }

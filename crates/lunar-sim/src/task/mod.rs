@@ -26,7 +26,7 @@ use constraint::{
 use reward::{
     action_rate_reward, approach_reward, base_gate, calf_clearance_reward, heading_reward,
     joint_power, orientation_reward, pose_reward, position_reward, power_reward, stance_reward,
-    task_reward, RewardConfig, RewardTerms, REWARD_TERMS,
+    support_reward, task_reward, RewardConfig, RewardTerms, REWARD_TERMS,
 };
 use stance::{nearest_stance, stance_distance, Stance, StanceTable};
 
@@ -339,6 +339,27 @@ pub struct TaskConfig {
     /// `arm-servo-pf-mirror-orient2-10800` ended in or just after such a turn, 9–24 cm and
     /// 25–114° off (TRAINING_LOG §37). A far goal is worth the way only from far off.
     pub arm_goal_engage_per_rad: f32,
+    /// The legs' stance hold, m: once the EE is within this distance of the target's
+    /// position, with all four feet on the ground and the base's horizontal speed under
+    /// `leg_hold_speed`, the legs' PD targets stay where they are and the policy's leg
+    /// actions are ignored, until the EE's position error passes twice this. 0, the
+    /// default, is off. Why: the foot-force std is stage 1's largest miss (19.8 % of the
+    /// time, TRAINING_LOG §45), it is the policy's steps that break it (held still, the
+    /// robot breaks it 0.14 % of the time, §43), and the policy goes on stepping at its
+    /// target; every way of training that out of it cost the walk to the far targets
+    /// (§43–44). With the arm's servo the arm alone finishes the reach from a stance.
+    /// Measured on calf25-12200 without retraining (§46): the held steps keep the std's
+    /// limit, but they are a seventh to a fifth of the steps, and a stance frozen on a
+    /// slope breaks base tilt; off in every preset.
+    pub leg_hold_error: f32,
+    /// The base's horizontal speed, m/s, under which the stance hold (`leg_hold_error`)
+    /// may begin.
+    pub leg_hold_speed: f32,
+    /// While the stance hold holds, the legs' PD targets turn towards the default pose at
+    /// this speed, rad/s per joint; 0, the default, keeps them where the hold found them.
+    /// Why it was tried: held where the policy left them, mid-stride, the legs kept the
+    /// foot-force std over its limit and the base tilted more (TRAINING_LOG §46).
+    pub leg_hold_relax_speed: f32,
     /// Target sampling.
     pub command: CommandConfig,
     /// Reward terms.
@@ -386,6 +407,9 @@ impl Default for TaskConfig {
             arm_goal_orientation_weight: 0.05,
             arm_goal_speed_share: ARM_TWIST_SPEED_SHARE,
             arm_goal_engage_per_rad: 0.0,
+            leg_hold_error: 0.0,
+            leg_hold_speed: 0.05,
+            leg_hold_relax_speed: 0.0,
             command: CommandConfig::default(),
             reward: RewardConfig::default(),
             constraints: ConstraintConfig::default(),
@@ -487,6 +511,16 @@ impl TaskConfig {
         }
         if !(0.0..=1.0).contains(&self.arm_goal_engage_per_rad) {
             return Err("arm_goal_engage_per_rad must be in 0..=1 m/rad".into());
+        }
+        if !((0.0..=0.5).contains(&self.leg_hold_error)
+            && (0.0..=1.0).contains(&self.leg_hold_speed)
+            && (0.0..=10.0).contains(&self.leg_hold_relax_speed))
+        {
+            return Err(
+                "leg_hold_error must be in 0..=0.5 m, leg_hold_speed in 0..=1 m/s and \
+                 leg_hold_relax_speed in 0..=10 rad/s"
+                    .into(),
+            );
         }
         if !(0.0..=0.5).contains(&self.arm_target_margin) {
             return Err("arm_target_margin must be in 0..=0.5 rad".into());
@@ -689,6 +723,8 @@ pub struct Env {
     /// Whether the servo turns the joints to the goal (the arm's own pose is worse than the
     /// goal's) or follows the EE's error, as it does without a goal.
     arm_goal_active: bool,
+    /// Whether the stance hold (`leg_hold_error`) holds the legs' PD targets.
+    legs_held: bool,
 }
 
 /// What one policy step of one environment returns (besides its observation).
@@ -822,6 +858,7 @@ impl Env {
             arm_goal_stale: true,
             arm_waypoint: arm_part(&shared.config.world.robot.default_q),
             arm_goal_active: false,
+            legs_held: false,
         }
     }
 
@@ -1022,6 +1059,7 @@ impl Env {
         self.arm_waypoint = self.arm_goal;
         self.arm_goal_active = false;
         self.arm_goal_stale = true;
+        self.legs_held = false;
         let t = self.target.translation;
         self.episode = EpisodeInfo {
             target_distance: ((t.x - x).powi(2) + (t.y - y).powi(2)).sqrt(),
@@ -1093,6 +1131,30 @@ impl Env {
             self.target.translation - ee.translation,
             rel.to_scaled_axis(),
         )
+    }
+
+    /// Whether the stance hold (`leg_hold_error`, m; 0 is off) holds the legs this step:
+    /// it begins with the EE within that distance of the target's position, every foot
+    /// pushing on the terrain and the base's horizontal speed under `leg_hold_speed`, and
+    /// ends once the EE is over twice that distance off.
+    fn stance_held(&self, cfg: &TaskConfig) -> bool {
+        let limit = cfg.leg_hold_error;
+        if limit <= 0.0 {
+            return false;
+        }
+        let (pos_err, _) = self.ee_errors();
+        if self.legs_held {
+            return pos_err <= 2.0 * limit;
+        }
+        let v = self.world.base_linvel();
+        pos_err < limit
+            && v.x.hypot(v.y) < cfg.leg_hold_speed
+            && self.world.foot_contacts().iter().all(|c| *c)
+    }
+
+    /// Whether the stance hold holds the legs' PD targets (`leg_hold_error`).
+    pub fn legs_held(&self) -> bool {
+        self.legs_held
     }
 
     /// The servo's share while the base moves (`arm_hold_speed`, m/s; 0 is off): 1 up to
@@ -1217,8 +1279,17 @@ impl Env {
         for (j, a) in action.iter().enumerate().take(NUM_JOINTS) {
             self.action[j] = a.clamp(-cfg.action_clip, cfg.action_clip);
         }
-        for j in 0..NUM_LEG_JOINTS {
-            self.pd_target[j] = robot.default_q[j] + cfg.action_scale_legs * self.action[j];
+        self.legs_held = self.stance_held(cfg);
+        if !self.legs_held {
+            for j in 0..NUM_LEG_JOINTS {
+                self.pd_target[j] = robot.default_q[j] + cfg.action_scale_legs * self.action[j];
+            }
+        } else if cfg.leg_hold_relax_speed > 0.0 {
+            let turn = cfg.leg_hold_relax_speed * cfg.policy_dt();
+            for j in 0..NUM_LEG_JOINTS {
+                let offset = self.pd_target[j] - robot.default_q[j];
+                self.pd_target[j] -= offset.clamp(-turn, turn);
+            }
         }
         let goal_steps = cfg.arm_servo_goal_steps;
         if goal_steps > 0 && (self.arm_goal_stale || self.step.is_multiple_of(goal_steps)) {
@@ -1484,6 +1555,7 @@ impl Env {
             } else {
                 0.0
             },
+            support: cfg.support_weight * support_reward(w.foot_forces()),
         }
     }
 

@@ -117,6 +117,14 @@ pub struct RewardConfig {
     pub calf_clearance_weight: f32,
     /// Clearance at and above which a calf earns its whole share of the term, m.
     pub calf_clearance_height: f32,
+    /// Weight of the additive support term, paid on each policy step that ends with a foot
+    /// pushing on the terrain (0 = off, the paper's set of terms). Why: the foot-force std
+    /// is stage 1's largest miss, and its breaks are landings, 1.75–3.8 m·g on the feet,
+    /// of a walk that has no foot on the terrain on 17 % of its steps (TRAINING_LOG §46);
+    /// a standing robot cannot break the limit. This pays for a gait without flight.
+    /// Measured (§46): at 4 it halved the flight and took the std from 19.9 to 14.6 % of
+    /// the time within 200 iterations, at 1.0 cm and 2.5° of the error; off in every preset.
+    pub support_weight: f32,
     /// Stepwise tightening of σ_pos and σ_rot as the final errors fall.
     pub sigma_schedule: SigmaSchedule,
 }
@@ -215,6 +223,7 @@ impl Default for RewardConfig {
             stance_count: 256,
             calf_clearance_weight: 0.0,
             calf_clearance_height: 0.05,
+            support_weight: 0.0,
             sigma_schedule: SigmaSchedule::default(),
         }
     }
@@ -260,6 +269,7 @@ impl RewardConfig {
             ("heading_weight", self.heading_weight),
             ("stance_weight", self.stance_weight),
             ("calf_clearance_weight", self.calf_clearance_weight),
+            ("support_weight", self.support_weight),
             ("stance_yaw_length", self.stance_yaw_length),
             ("base_radius", self.base_radius),
             ("gate_steepness", self.gate_steepness),
@@ -380,6 +390,12 @@ pub fn calf_clearance_reward(clearances: &[f32], height: f32) -> f32 {
     shares / clearances.len() as f32
 }
 
+/// The support term (before its weight): 1 when any of `foot_forces` (N) pushes on the
+/// terrain, 0 in flight.
+pub fn support_reward(foot_forces: &[f32]) -> f32 {
+    foot_forces.iter().any(|f| *f > 0.0) as u8 as f32
+}
+
 /// Mechanical power Σ|q̇ᵢ·τᵢ| over a group of joints, W.
 pub fn joint_power(qd: &[f32], tau: &[f32]) -> f32 {
     qd.iter().zip(tau).map(|(v, t)| (v * t).abs()).sum()
@@ -402,7 +418,7 @@ pub fn action_rate_reward(action: &[f32], previous: &[f32], scale: f32) -> f32 {
 }
 
 /// Names of the reward terms, in the order of [`RewardTerms::as_array`].
-pub const REWARD_TERMS: [&str; 11] = [
+pub const REWARD_TERMS: [&str; 12] = [
     "pose",
     "power_legs",
     "power_arm",
@@ -414,6 +430,7 @@ pub const REWARD_TERMS: [&str; 11] = [
     "heading",
     "stance",
     "calf_clearance",
+    "support",
 ];
 
 /// One step's weighted reward terms; their sum is the step reward.
@@ -441,6 +458,8 @@ pub struct RewardTerms {
     pub stance: f32,
     /// Weighted additive calf-clearance term.
     pub calf_clearance: f32,
+    /// Weighted additive support term.
+    pub support: f32,
 }
 
 impl RewardTerms {
@@ -458,6 +477,7 @@ impl RewardTerms {
             self.heading,
             self.stance,
             self.calf_clearance,
+            self.support,
         ]
     }
 
