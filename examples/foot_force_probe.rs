@@ -19,7 +19,8 @@
 //!
 //! The task runs at decimation 1 with each action held for the policy's own
 //! decimation, so that every physics step's foot forces can be read; the
-//! behaviour is the policy's (TRAINING_LOG.md, section 7).
+//! behaviour is the policy's (TRAINING_LOG.md, section 7), but for the stance hold,
+//! which is then checked at every physics step instead of every policy step.
 
 use std::path::Path;
 
