@@ -91,9 +91,9 @@ fn main() {
                 held_hist[last] += 1;
             }
             let forces = env.world().foot_forces();
-            airborne += forces.iter().all(|f| *f <= 0.0) as usize;
+            let feet = env.world().foot_contacts().iter().filter(|c| **c).count();
+            airborne += (feet == 0) as usize;
             if std_of_four(forces) > limit * weight {
-                let feet = forces.iter().filter(|f| **f > 0.0).count();
                 over_by_feet[feet].0 += 1;
                 over_by_feet[feet].1 += forces.iter().sum::<f32>() as f64;
             }

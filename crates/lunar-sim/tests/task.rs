@@ -2206,9 +2206,13 @@ fn support_term_by_hand() {
         0.0,
         "off by default"
     );
-    assert_eq!(support_reward(&[0.0; 4]), 0.0, "in flight");
-    assert_eq!(support_reward(&[0.0, 3.5, 0.0, 0.0]), 1.0, "one foot down");
-    assert_eq!(support_reward(&[9.0, 8.0, 7.0, 6.0]), 1.0, "four feet down");
+    assert_eq!(support_reward(&[false; 4]), 0.0, "in flight");
+    assert_eq!(
+        support_reward(&[false, true, false, false]),
+        1.0,
+        "one foot down"
+    );
+    assert_eq!(support_reward(&[true; 4]), 1.0, "four feet down");
 }
 
 #[test]

@@ -1555,7 +1555,7 @@ impl Env {
             } else {
                 0.0
             },
-            support: cfg.support_weight * support_reward(w.foot_forces()),
+            support: cfg.support_weight * support_reward(&w.foot_contacts()),
         }
     }
 

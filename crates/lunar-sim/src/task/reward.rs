@@ -390,10 +390,10 @@ pub fn calf_clearance_reward(clearances: &[f32], height: f32) -> f32 {
     shares / clearances.len() as f32
 }
 
-/// The support term (before its weight): 1 when any of `foot_forces` (N) pushes on the
-/// terrain, 0 in flight.
-pub fn support_reward(foot_forces: &[f32]) -> f32 {
-    foot_forces.iter().any(|f| *f > 0.0) as u8 as f32
+/// The support term (before its weight): 1 when any foot is in contact (`contacts`, as
+/// [`crate::world::World::foot_contacts`] reads them), 0 in flight.
+pub fn support_reward(contacts: &[bool]) -> f32 {
+    contacts.iter().any(|c| *c) as u8 as f32
 }
 
 /// Mechanical power Σ|q̇ᵢ·τᵢ| over a group of joints, W.
